@@ -1,0 +1,3 @@
+# Camera model, rotation convention, errors and the distortion models.
+ptzcal_add_library(ptzcal_calib_core
+  DEPS Eigen3::Eigen)

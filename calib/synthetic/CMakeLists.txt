@@ -1,0 +1,3 @@
+ptzcal_add_library(ptzcal_calib_synthetic
+  SRCS synthetic_scene.cpp
+  DEPS ptzcal_calib_core)

@@ -1,0 +1,98 @@
+# Helpers shared by every CMakeLists.txt of the project (in the manner of COLMAP's CMakeHelper).
+
+# Adds DIR itself when it has a CMakeLists.txt, then every immediate subdirectory of DIR that has
+# one, in sorted order. Lets each area own its folder without editing a shared list.
+function(ptzcal_add_subdirectories dir)
+  set(abs ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
+  if(EXISTS ${abs}/CMakeLists.txt)
+    add_subdirectory(${dir})
+    return()
+  endif()
+  file(GLOB children LIST_DIRECTORIES true RELATIVE ${abs} ${abs}/*)
+  list(SORT children)
+  foreach(child IN LISTS children)
+    if(IS_DIRECTORY ${abs}/${child} AND EXISTS ${abs}/${child}/CMakeLists.txt)
+      add_subdirectory(${dir}/${child})
+    endif()
+  endforeach()
+endfunction()
+
+# Warnings and sanitizer flags applied to every project target.
+function(ptzcal_target_options target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+  if(PTZCAL_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  if(PTZCAL_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
+                                             -fno-sanitize-recover=undefined)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
+endfunction()
+
+# ptzcal_add_library(NAME SRCS a.cpp b.cpp DEPS lib1 lib2 [PRIVATE_DEPS ...])
+# A static library whose headers are included relative to the project root.
+function(ptzcal_add_library name)
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS;PRIVATE_DEPS" ${ARGN})
+  if(ARG_SRCS)
+    add_library(${name} STATIC ${ARG_SRCS})
+    target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+    target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+    set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    ptzcal_target_options(${name})
+  else()
+    add_library(${name} INTERFACE)
+    target_include_directories(${name} INTERFACE ${PROJECT_SOURCE_DIR})
+    target_link_libraries(${name} INTERFACE ${ARG_DEPS})
+  endif()
+endfunction()
+
+# ptzcal_add_executable(NAME SRCS ... DEPS ...)
+function(ptzcal_add_executable name)
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SRCS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  ptzcal_target_options(${name})
+endfunction()
+
+# ptzcal_add_test(NAME SRCS ... DEPS ... [LABELS l1 l2] [TIMEOUT seconds] [NO_MAIN])
+# One GoogleTest binary, registered with ctest test by test (gtest_discover_tests), so a failing
+# case is named in the ctest output. Labels let slow suites (fault, hil) be selected with -L.
+function(ptzcal_add_test name)
+  cmake_parse_arguments(ARG "NO_MAIN" "TIMEOUT" "SRCS;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SRCS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  if(ARG_NO_MAIN)
+    target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gmock GTest::gtest)
+  else()
+    target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gmock_main)
+  endif()
+  target_compile_definitions(${name} PRIVATE
+    PTZCAL_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
+    PTZCAL_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  ptzcal_target_options(${name})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 120)
+  endif()
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS unit)
+  endif()
+  include(GoogleTest)
+  gtest_discover_tests(${name}
+    DISCOVERY_TIMEOUT 60
+    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}")
+endfunction()
+
+# ptzcal_add_benchmark(NAME SRCS ... DEPS ...): a Google Benchmark binary (not run by ctest).
+function(ptzcal_add_benchmark name)
+  cmake_parse_arguments(ARG "HARNESS" "" "SRCS;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SRCS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  if(ARG_HARNESS)
+    target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  else()
+    target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark)
+  endif()
+  ptzcal_target_options(${name})
+endfunction()

@@ -1,0 +1,47 @@
+// FrameSource: where the daemon's calibration frames come from (V4L2 capture, the mock camera's
+// renderer). Frames arrive as 8-bit grey (what the front end works on) and, when asked for, BGR.
+#pragma once
+
+#include <opencv2/core/mat.hpp>
+
+#include <cstdint>
+#include <string>
+
+#include "drivers/common/driver_error.h"
+
+namespace ptzcal::drivers {
+
+struct Frame {
+  uint64_t sequence = 0;       // as the device counts; gaps are drops
+  int64_t timestamp_ns = 0;    // CLOCK_MONOTONIC
+  cv::Mat grey;                // CV_8UC1, always set
+  cv::Mat bgr;                 // CV_8UC3, empty unless the source was configured to produce it
+};
+
+struct FrameSourceStats {
+  uint64_t frames = 0;
+  uint64_t dropped = 0;   // sequence gaps
+  uint64_t reopened = 0;  // recoveries after the device went away
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+
+  virtual std::string Name() const = 0;
+  virtual Result<void> Open() = 0;
+  virtual void Close() = 0;
+  virtual bool IsOpen() const = 0;
+
+  virtual Result<void> Start() = 0;
+  virtual Result<void> Stop() = 0;
+
+  // The next frame, waiting at most timeout_ms (kTimeout then). kDeviceGone when unplugged.
+  virtual Result<Frame> Grab(int timeout_ms) = 0;
+
+  virtual int Width() const = 0;
+  virtual int Height() const = 0;
+  virtual FrameSourceStats Stats() const = 0;
+};
+
+}  // namespace ptzcal::drivers

@@ -1,0 +1,16 @@
+# Each subcommand is a cmd_<name>.cpp that registers itself (tools/ptzcal/command.h); the libraries
+# a subcommand needs are added to PTZCAL_TOOL_DEPS below.
+file(GLOB PTZCAL_COMMAND_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
+set(PTZCAL_TOOL_DEPS ptzcal_calib_core)
+foreach(lib IN ITEMS ptzcal_calib_geometry ptzcal_calib_io ptzcal_calib_selfcal ptzcal_calib_refine
+                     ptzcal_calib_target ptzcal_calib_synthetic ptzcal_calib_vision
+                     ptzcal_driver_common ptzcal_drivers_serial ptzcal_drivers_v4l2
+                     ptzcal_drivers_can ptzcal_drivers_mock)
+  if(TARGET ${lib})
+    list(APPEND PTZCAL_TOOL_DEPS ${lib})
+  endif()
+endforeach()
+ptzcal_add_executable(ptzcal
+  SRCS main.cpp command.cpp ${PTZCAL_COMMAND_SRCS}
+  DEPS ${PTZCAL_TOOL_DEPS})
+install(TARGETS ptzcal RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

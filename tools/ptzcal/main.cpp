@@ -1,0 +1,32 @@
+// ptzcal: the command-line tool for offline calibration and hardware bring-up.
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "tools/ptzcal/command.h"
+
+namespace {
+
+void PrintHelp() {
+  std::printf("usage: ptzcal COMMAND [OPTIONS...]\n\ncommands:\n");
+  for (const auto& [name, cmd] : ptzcal::tools::CommandRegistry())
+    std::printf("  %-10s %s\n", name.c_str(), cmd.summary.c_str());
+  std::printf("\n`ptzcal COMMAND --help` describes a command; docs/cli.md has them all.\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty() || args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
+    PrintHelp();
+    return args.empty() ? ptzcal::tools::kExitUsage : ptzcal::tools::kExitOk;
+  }
+  auto& registry = ptzcal::tools::CommandRegistry();
+  auto it = registry.find(args[0]);
+  if (it == registry.end()) {
+    std::fprintf(stderr, "ptzcal: unknown command '%s' (see ptzcal --help)\n", args[0].c_str());
+    return ptzcal::tools::kExitUsage;
+  }
+  return it->second.run(std::span<const std::string>(args).subspan(1));
+}
