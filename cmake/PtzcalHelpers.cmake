@@ -17,6 +17,17 @@ function(ptzcal_add_subdirectories dir)
   endforeach()
 endfunction()
 
+# Adds every immediate subdirectory of the current source directory that has a CMakeLists.txt.
+function(ptzcal_add_child_directories)
+  file(GLOB children LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
+  list(SORT children)
+  foreach(child IN LISTS children)
+    if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${child} AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${child}/CMakeLists.txt)
+      add_subdirectory(${child})
+    endif()
+  endforeach()
+endfunction()
+
 # Warnings and sanitizer flags applied to every project target.
 function(ptzcal_target_options target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)

@@ -1,9 +1,10 @@
-# Each subcommand is a cmd_<name>.cpp that registers itself (tools/ptzcal/command.h); the libraries
-# a subcommand needs are added to PTZCAL_TOOL_DEPS below.
-file(GLOB PTZCAL_COMMAND_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
+# Each subcommand is a cmd_<name>.cpp that registers itself (tools/ptzcal/command.h); helpers they
+# share sit beside them. The libraries a subcommand needs are linked when they exist.
+file(GLOB PTZCAL_COMMAND_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM PTZCAL_COMMAND_SRCS ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${CMAKE_CURRENT_SOURCE_DIR}/command.cpp)
 set(PTZCAL_TOOL_DEPS ptzcal_calib_core)
-foreach(lib IN ITEMS ptzcal_calib_geometry ptzcal_calib_io ptzcal_calib_selfcal ptzcal_calib_refine
-                     ptzcal_calib_target ptzcal_calib_synthetic ptzcal_calib_vision
+foreach(lib IN ITEMS ptzcal_calib_geometry ptzcal_calib_pantilt ptzcal_calib_bundle ptzcal_calib_io
+                     ptzcal_calib_selfcal ptzcal_calib_target ptzcal_calib_synthetic ptzcal_calib_vision
                      ptzcal_driver_common ptzcal_drivers_serial ptzcal_drivers_v4l2
                      ptzcal_drivers_can ptzcal_drivers_mock)
   if(TARGET ${lib})
