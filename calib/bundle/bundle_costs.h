@@ -1,0 +1,191 @@
+// Residuals of the rotating-camera bundle (Hartley Section 8, generalised; see rotating_bundle.h):
+// the reprojection error of one observed ray, for the two rotation models, and the hardware-angle
+// prior with an encoder scale and offset (Hartley Section 13's "knowledge of the rotation", made
+// soft). Templated functors for ceres::AutoDiffCostFunction; exposed so the tests can check their
+// derivatives with ceres::GradientChecker.
+#pragma once
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Core>
+#include <array>
+#include <cmath>
+
+#include "calib/core/distortion.h"
+#include "calib/core/rotation.h"
+
+namespace ptzcal::calib::bundle_internal {
+
+// Rotation matrix of a unit quaternion stored in Eigen's order (x, y, z, w), the storage of
+// ceres::EigenQuaternionManifold. Normalised here so the function is exact off the manifold too.
+template <typename T>
+Eigen::Matrix<T, 3, 3> QuaternionToMatrix(const T* q) {
+  using std::sqrt;
+  const T n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  const T x = q[0] / n, y = q[1] / n, z = q[2] / n, w = q[3] / n;
+  Eigen::Matrix<T, 3, 3> r;
+  r << T(1) - T(2) * (y * y + z * z), T(2) * (x * y - w * z), T(2) * (x * z + w * y),
+      T(2) * (x * y + w * z), T(1) - T(2) * (x * x + z * z), T(2) * (y * z - w * x),
+      T(2) * (x * z - w * y), T(2) * (y * z + w * x), T(1) - T(2) * (x * x + y * y);
+  return r;
+}
+
+// Per zoom group, which of [fx, fy, skew, cx, cy] is read from the shared block instead of the
+// group's own block, and whether fy is tied to fx (square pixels).
+struct IntrinsicsLayout {
+  std::array<bool, 5> from_shared{false, false, false, false, false};
+  bool square_pixels = false;
+};
+
+// Pixel of a unit ray d_ref seen by a camera with orientation ref_from_cam; false when the ray is
+// not in front of the camera.
+template <typename T>
+bool ProjectToPixel(const IntrinsicsLayout& layout, DistortionModel model, double r2,
+                    const T* group_k, const T* shared_k, const T* dist,
+                    const Eigen::Matrix<T, 3, 3>& ref_from_cam, const T* ray, T* pixel) {
+  const Eigen::Matrix<T, 3, 1> d_ref(ray[0], ray[1], ray[2]);
+  const Eigen::Matrix<T, 3, 1> d = ref_from_cam.transpose() * d_ref;
+  if (!(d(2) > T(1e-12))) return false;
+  const T x = d(0) / d(2);
+  const T y = d(1) / d(2);
+  T xd, yd;
+  DistortNormalized(model, dist, r2, x, y, &xd, &yd);
+  auto k = [&](int i) -> const T& { return layout.from_shared[i] ? shared_k[i] : group_k[i]; };
+  const T& fx = k(0);
+  const T& fy = layout.square_pixels ? k(0) : k(1);
+  pixel[0] = fx * xd + k(2) * yd + k(3);
+  pixel[1] = fy * yd + k(4);
+  return true;
+}
+
+// Reprojection residual for the general rotation model: blocks
+// (group intrinsics[5], shared intrinsics[5], distortion[3], quaternion[4] (x,y,z,w), ray[3]).
+struct ReprojectionCostGeneral {
+  ReprojectionCostGeneral(const IntrinsicsLayout& layout, DistortionModel model, double r2,
+                          const Eigen::Vector2d& observed)
+      : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
+
+  template <typename T>
+  bool operator()(const T* group_k, const T* shared_k, const T* dist, const T* quat, const T* ray,
+                  T* residual) const {
+    T pixel[2];
+    if (!ProjectToPixel(layout_, model_, r2_, group_k, shared_k, dist, QuaternionToMatrix(quat),
+                        ray, pixel)) {
+      return false;
+    }
+    residual[0] = pixel[0] - T(observed_(0));
+    residual[1] = pixel[1] - T(observed_(1));
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const IntrinsicsLayout& layout, DistortionModel model,
+                                     double r2, const Eigen::Vector2d& observed) {
+    return new ceres::AutoDiffCostFunction<ReprojectionCostGeneral, 2, 5, 5, kMaxDistortionCoeffs,
+                                           4, 3>(
+        new ReprojectionCostGeneral(layout, model, r2, observed));
+  }
+
+  IntrinsicsLayout layout_;
+  DistortionModel model_;
+  double r2_;
+  Eigen::Vector2d observed_;
+};
+
+// Reprojection residual for the physical pan-tilt head: ref_from_cam = R_y(pan) R_x(tilt); blocks
+// (group intrinsics[5], shared intrinsics[5], distortion[3], angles[2] (pan, tilt; rad), ray[3]).
+struct ReprojectionCostPanTilt {
+  ReprojectionCostPanTilt(const IntrinsicsLayout& layout, DistortionModel model, double r2,
+                          const Eigen::Vector2d& observed)
+      : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
+
+  template <typename T>
+  bool operator()(const T* group_k, const T* shared_k, const T* dist, const T* angles,
+                  const T* ray, T* residual) const {
+    T pixel[2];
+    const Eigen::Matrix<T, 3, 3> r = OrientationFromPanTiltRoll(angles[0], angles[1], T(0.0));
+    if (!ProjectToPixel(layout_, model_, r2_, group_k, shared_k, dist, r, ray, pixel)) {
+      return false;
+    }
+    residual[0] = pixel[0] - T(observed_(0));
+    residual[1] = pixel[1] - T(observed_(1));
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const IntrinsicsLayout& layout, DistortionModel model,
+                                     double r2, const Eigen::Vector2d& observed) {
+    return new ceres::AutoDiffCostFunction<ReprojectionCostPanTilt, 2, 5, 5, kMaxDistortionCoeffs,
+                                           2, 3>(
+        new ReprojectionCostPanTilt(layout, model, r2, observed));
+  }
+
+  IntrinsicsLayout layout_;
+  DistortionModel model_;
+  double r2_;
+  Eigen::Vector2d observed_;
+};
+
+template <typename T>
+T WrapAngle(const T& a) {
+  using std::atan2;
+  using std::cos;
+  using std::sin;
+  return atan2(sin(a), cos(a));
+}
+
+// Which hardware angles a prior constrains: the residuals are
+//   (pan - (pan_scale * reported_pan + pan_offset)) / sigma   and the same for tilt,
+// in radians; encoder block [pan_scale, pan_offset_rad, tilt_scale, tilt_offset_rad].
+struct PriorSpec {
+  bool has_pan = false;
+  bool has_tilt = false;
+  double pan_rad = 0.0;
+  double tilt_rad = 0.0;
+  double sigma_rad = 1.0;
+};
+
+template <typename T>
+void PriorResiduals(const PriorSpec& p, const T& pan, const T& tilt, const T* enc, T* residual) {
+  const T pan_ref = enc[0] * T(p.pan_rad) + enc[1];
+  const T tilt_ref = enc[2] * T(p.tilt_rad) + enc[3];
+  residual[0] = p.has_pan ? WrapAngle(T(pan - pan_ref)) / T(p.sigma_rad) : T(0.0);
+  residual[1] = p.has_tilt ? WrapAngle(T(tilt - tilt_ref)) / T(p.sigma_rad) : T(0.0);
+}
+
+// Angle prior on a pan-tilt frame: blocks (angles[2], encoder[4]).
+struct AnglePriorCostPanTilt {
+  explicit AnglePriorCostPanTilt(const PriorSpec& spec) : spec_(spec) {}
+  template <typename T>
+  bool operator()(const T* angles, const T* enc, T* residual) const {
+    PriorResiduals(spec_, angles[0], angles[1], enc, residual);
+    return true;
+  }
+  static ceres::CostFunction* Create(const PriorSpec& spec) {
+    return new ceres::AutoDiffCostFunction<AnglePriorCostPanTilt, 2, 2, 4>(
+        new AnglePriorCostPanTilt(spec));
+  }
+  PriorSpec spec_;
+};
+
+// Angle prior on a general-rotation frame: pan and tilt read from ref_from_cam as in
+// PanTiltRollFromOrientation (tilt = asin(-R12), pan = atan2(R02, R22)); blocks (quat[4], enc[4]).
+struct AnglePriorCostGeneral {
+  explicit AnglePriorCostGeneral(const PriorSpec& spec) : spec_(spec) {}
+  template <typename T>
+  bool operator()(const T* quat, const T* enc, T* residual) const {
+    using std::atan2;
+    using std::sqrt;
+    const Eigen::Matrix<T, 3, 3> r = QuaternionToMatrix(quat);
+    // atan2 form of asin(-R12): well conditioned, and differentiable at the poles' neighbourhood.
+    const T tilt = atan2(-r(1, 2), sqrt(r(0, 2) * r(0, 2) + r(2, 2) * r(2, 2)));
+    const T pan = atan2(r(0, 2), r(2, 2));
+    PriorResiduals(spec_, pan, tilt, enc, residual);
+    return true;
+  }
+  static ceres::CostFunction* Create(const PriorSpec& spec) {
+    return new ceres::AutoDiffCostFunction<AnglePriorCostGeneral, 2, 4, 4>(
+        new AnglePriorCostGeneral(spec));
+  }
+  PriorSpec spec_;
+};
+
+}  // namespace ptzcal::calib::bundle_internal

@@ -1,0 +1,764 @@
+#include "calib/bundle/rotating_bundle.h"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <Eigen/Geometry>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <sstream>
+#include <limits>
+#include <memory>
+#include <set>
+#include <unordered_set>
+
+#include "calib/bundle/bundle_costs.h"
+
+namespace ptzcal::calib {
+namespace {
+
+using bundle_internal::IntrinsicsLayout;
+
+// GCC 12 has no <format>: messages are streamed.
+template <typename... Args>
+std::string Cat(const Args&... args) {
+  std::ostringstream os;
+  (os << ... << args);
+  return os.str();
+}
+
+constexpr std::array<const char*, 5> kIntrinsicNames{"fx", "fy", "skew", "cx", "cy"};
+// Deviations beyond which a parameter counts as undetermined (docs/bundle.md, "Uncertainty").
+constexpr double kMaxRelativeFocalStddev = 0.5;  // of the focal length (fx, fy, skew)
+constexpr double kMaxDistortionStddev = 1.0;     // coefficient units
+constexpr double kMaxRotationStddevRad = 0.5;
+
+std::array<bool, 5> MaskToArray(const IntrinsicsMask& m) { return {m.fx, m.fy, m.skew, m.cx, m.cy}; }
+
+std::array<double, 5> ToArray(const Intrinsics& k) { return {k.fx, k.fy, k.skew, k.cx, k.cy}; }
+
+Intrinsics FromArray(const std::array<double, 5>& a) { return {a[0], a[1], a[2], a[3], a[4]}; }
+
+bool IsFinite(const Eigen::Vector2d& v) { return v.allFinite(); }
+
+bool IsRotation(const Eigen::Matrix3d& r) {
+  if (!r.allFinite()) return false;
+  return (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-3 &&
+         r.determinant() > 0.0;
+}
+
+// Nearest rotation (closed forms hand over matrices that are orthonormal only to their precision).
+Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& r) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(r, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  return svd.matrixU() * svd.matrixV().transpose();
+}
+
+// Undistorts a normalised point by fixed-point iteration on the forward model; only used to seed
+// the rays, so a rough answer is fine.
+Eigen::Vector2d UndistortRoughly(const Distortion& d, const Eigen::Vector2d& xd) {
+  Eigen::Vector2d x = xd;
+  for (int i = 0; i < 50; ++i) {
+    double ux = 0.0, uy = 0.0;
+    DistortNormalized(d.model, d.coeffs.data(), d.r2, x.x(), x.y(), &ux, &uy);
+    const Eigen::Vector2d step = xd - Eigen::Vector2d(ux, uy);
+    x += step;
+    if (!x.allFinite()) return xd;
+    if (step.norm() < 1e-14) break;
+  }
+  return x;
+}
+
+Eigen::Vector2d Normalise(const Intrinsics& k, const Eigen::Vector2d& pixel) {
+  const double y = (pixel.y() - k.cy) / k.fy;
+  const double x = (pixel.x() - k.cx - k.skew * y) / k.fx;
+  return {x, y};
+}
+
+// What one tangent coordinate of the reduced (non-ray) parameter vector stands for.
+struct ParamInfo {
+  enum class Kind { kIntrinsic, kDistortion, kRotation, kEncoder } kind;
+  int group = -1;  // intrinsic of a group's own block; -1 for the shared block
+  int index = 0;   // which intrinsic [fx, fy, skew, cx, cy] / coefficient
+};
+
+struct Block {
+  double* data = nullptr;
+  int tangent_size = 0;
+  std::vector<ParamInfo> info;  // one per tangent coordinate (empty for rays)
+};
+
+class BundleBuilder {
+ public:
+  BundleBuilder(const RotatingBundleProblem& problem, const RotatingBundleOptions& options)
+      : p_(problem), o_(options) {}
+
+  Result<RotatingBundleResult> Run();
+
+ private:
+  Result<void> Validate();
+  void InitialiseParameters();
+  Result<void> BuildProblem(bool robust_priors);
+  Result<ceres::Solver::Summary> SolveOnce(bool robust_priors);
+  bool AnyPriorOutvoted() const;
+  void ComputeUncertainty(RotatingBundleResult* result);
+  Eigen::Matrix3d FrameOrientation(int f) const;
+  bool RotationFixed(int f) const { return o_.fix_rotations || f == p_.reference_frame; }
+
+  const RotatingBundleProblem& p_;
+  const RotatingBundleOptions& o_;
+  int num_points_ = 0;
+  bool use_priors_ = false;
+  bool any_shared_ = false;
+  std::vector<bool> point_used_;
+  std::vector<std::array<bool, 5>> group_const_;  // per group, element held constant
+  std::array<bool, 5> shared_const_{true, true, true, true, true};
+  IntrinsicsLayout layout_;
+  std::vector<std::array<double, 5>> group_k_;
+  std::array<double, 5> shared_k_{};
+  std::vector<std::array<double, kMaxDistortionCoeffs>> dist_;
+  std::vector<Distortion> dist_init_;
+  std::vector<std::array<double, 4>> rot_;  // quaternion (x,y,z,w) or (pan, tilt, -, -) in rad
+  std::vector<std::array<double, 3>> rays_;
+  std::array<double, 4> encoder_{1.0, 0.0, 1.0, 0.0};
+  std::array<bool, 4> encoder_const_{true, true, true, true};
+  std::unique_ptr<ceres::Problem> problem_;
+  int num_reprojection_residuals_ = 0;
+  int num_prior_residuals_ = 0;
+};
+
+Result<void> BundleBuilder::Validate() {
+  const auto bad = [](std::string msg) { return MakeError(Errc::kInvalidArgument, std::move(msg)); };
+  if (p_.image_size.width <= 0 || p_.image_size.height <= 0) return bad("image size must be positive");
+  if (p_.groups.empty()) return bad("at least one zoom group is needed");
+  if (p_.frames.size() < 2) {
+    return MakeError(Errc::kDegenerateMotion,
+                     Cat("a rotating bundle needs at least two frames, got ", p_.frames.size()));
+  }
+  if (p_.reference_frame < 0 || p_.reference_frame >= static_cast<int>(p_.frames.size())) {
+    return bad(Cat("reference frame ", p_.reference_frame, " out of range"));
+  }
+  for (size_t g = 0; g < p_.groups.size(); ++g) {
+    const auto& k = p_.groups[g].intrinsics;
+    const auto& d = p_.groups[g].distortion;
+    if (!k.IsFinite() || !std::isfinite(d.r2) ||
+        !std::all_of(d.coeffs.begin(), d.coeffs.end(), [](double c) { return std::isfinite(c); })) {
+      return MakeError(Errc::kNonFinite, Cat("zoom group ", g, " has non-finite intrinsics or distortion"));
+    }
+    if (!(k.fx > 0.0) || (!o_.square_pixels && !(k.fy > 0.0))) {
+      return bad(Cat("zoom group ", g, ": focal lengths must be positive (fx ", k.fx, ", fy ", k.fy, ")"));
+    }
+  }
+  for (size_t f = 0; f < p_.frames.size(); ++f) {
+    const auto& fr = p_.frames[f];
+    if (fr.zoom_group < 0 || fr.zoom_group >= static_cast<int>(p_.groups.size())) {
+      return bad(Cat("frame ", f, " refers to zoom group ", fr.zoom_group, " of ", p_.groups.size()));
+    }
+    if (!fr.ref_from_cam.allFinite() || (fr.pan_deg && !std::isfinite(*fr.pan_deg)) ||
+        (fr.tilt_deg && !std::isfinite(*fr.tilt_deg))) {
+      return MakeError(Errc::kNonFinite, Cat("frame ", f, " has a non-finite orientation or angle"));
+    }
+    if (!IsRotation(fr.ref_from_cam)) return bad(Cat("frame ", f, ": ref_from_cam is not a rotation"));
+  }
+  // Options.
+  if (o_.prior_sigma_deg && !o_.fix_rotations &&
+      !(std::isfinite(*o_.prior_sigma_deg) && *o_.prior_sigma_deg > 0.0)) {
+    return bad(Cat("prior sigma must be a positive number of degrees (got ", *o_.prior_sigma_deg, "); use fixed rotations to hold the angles exactly"));
+  }
+  const bool any_encoder = o_.estimate_pan_scale || o_.estimate_pan_offset || o_.estimate_tilt_scale ||
+                           o_.estimate_tilt_offset;
+  if (any_encoder && (!o_.prior_sigma_deg || o_.fix_rotations)) {
+    return bad("an encoder scale or offset is estimated only together with angle priors");
+  }
+  if (o_.loss != BundleLoss::kNone && !(std::isfinite(o_.loss_scale_px) && o_.loss_scale_px > 0.0)) {
+    return bad("the robust loss scale must be a positive number of pixels");
+  }
+  if (o_.max_iterations < 0 || o_.num_threads < 1) return bad("max_iterations >= 0 and num_threads >= 1");
+  if (!(o_.outvote_sigmas > 0.0) || !(o_.outvote_min_deg >= 0.0) || !(o_.rank_tolerance > 0.0)) {
+    return bad("outvote thresholds and rank tolerance must be positive");
+  }
+  // Observations.
+  if (p_.observations.empty()) return MakeError(Errc::kTooFewPoints, "no observations");
+  int max_point = -1;
+  for (const auto& ob : p_.observations) {
+    if (ob.frame < 0 || ob.frame >= static_cast<int>(p_.frames.size())) {
+      return bad(Cat("observation of point ", ob.point, " refers to frame ", ob.frame, " of ", p_.frames.size()));
+    }
+    if (ob.point < 0) return bad(Cat("negative point id ", ob.point));
+    if (!IsFinite(ob.pixel)) {
+      return MakeError(Errc::kNonFinite, Cat("point ", ob.point, " in frame ", ob.frame, " has a non-finite pixel"));
+    }
+    max_point = std::max(max_point, ob.point);
+  }
+  if (max_point >= 10'000'000) return bad("point ids above 10 million");
+  num_points_ = max_point + 1;
+  if (!p_.initial_rays.empty()) {
+    if (static_cast<int>(p_.initial_rays.size()) < num_points_) {
+      return bad(Cat(p_.initial_rays.size(), " initial rays for point ids up to ", max_point));
+    }
+    num_points_ = static_cast<int>(p_.initial_rays.size());
+    for (size_t i = 0; i < p_.initial_rays.size(); ++i) {
+      if (!p_.initial_rays[i].allFinite()) return MakeError(Errc::kNonFinite, Cat("initial ray ", i, " is not finite"));
+      if (!(p_.initial_rays[i].norm() > 0.0)) return bad(Cat("initial ray ", i, " is zero"));
+    }
+  }
+  std::vector<int> obs_per_frame(p_.frames.size(), 0);
+  std::vector<int> frames_per_point(num_points_, 0);
+  std::unordered_set<int64_t> seen;
+  for (const auto& ob : p_.observations) {
+    if (!seen.insert(static_cast<int64_t>(ob.frame) * 10'000'000 + ob.point).second) {
+      return bad(Cat("point ", ob.point, " observed twice in frame ", ob.frame));
+    }
+    ++obs_per_frame[ob.frame];
+    ++frames_per_point[ob.point];
+  }
+  for (size_t f = 0; f < p_.frames.size(); ++f) {
+    const bool constrained_otherwise =
+        RotationFixed(static_cast<int>(f)) ||
+        (o_.prior_sigma_deg && p_.frames[f].pan_deg && p_.frames[f].tilt_deg);
+    if (obs_per_frame[f] < 2 && !constrained_otherwise) {
+      return MakeError(Errc::kTooFewPoints,
+                       Cat("frame ", f, " has ", obs_per_frame[f], " observations; its rotation is undetermined"));
+    }
+  }
+  if (std::none_of(frames_per_point.begin(), frames_per_point.end(), [](int n) { return n >= 2; })) {
+    return MakeError(Errc::kDegenerateInput, "no point is seen in two frames: the frames are not linked");
+  }
+  // All measured points identical: no geometry to calibrate from.
+  const Eigen::Vector2d first = p_.observations.front().pixel;
+  double spread = 0.0;
+  for (const auto& ob : p_.observations) spread = std::max(spread, (ob.pixel - first).cwiseAbs().maxCoeff());
+  if (spread < 1e-9) return MakeError(Errc::kDegenerateInput, "all observed points are identical");
+  if (!p_.initial_rays.empty()) {
+    const Eigen::Vector3d r0 = p_.initial_rays.front().normalized();
+    double ray_spread = 0.0;
+    for (const auto& r : p_.initial_rays) ray_spread = std::max(ray_spread, (r.normalized() - r0).norm());
+    if (ray_spread < 1e-12) return MakeError(Errc::kDegenerateInput, "all initial rays are identical");
+  }
+  return {};
+}
+
+Eigen::Matrix3d BundleBuilder::FrameOrientation(int f) const {
+  const auto& r = rot_[f];
+  if (o_.rotation_model == BundleRotationModel::kPanTilt) {
+    return OrientationFromPanTiltRoll(r[0], r[1], 0.0);
+  }
+  return Eigen::Quaterniond(r[3], r[0], r[1], r[2]).normalized().toRotationMatrix();
+}
+
+void BundleBuilder::InitialiseParameters() {
+  const int ng = static_cast<int>(p_.groups.size());
+  const auto fixed = MaskToArray(o_.fixed);
+  const auto shared = MaskToArray(o_.shared);
+  for (int i = 0; i < 5; ++i) layout_.from_shared[i] = shared[i] && ng > 1;
+  layout_.square_pixels = o_.square_pixels;
+  any_shared_ = std::any_of(layout_.from_shared.begin(), layout_.from_shared.end(), [](bool b) { return b; });
+
+  group_k_.resize(ng);
+  group_const_.resize(ng);
+  for (int g = 0; g < ng; ++g) {
+    group_k_[g] = ToArray(p_.groups[g].intrinsics);
+    if (o_.square_pixels) group_k_[g][1] = group_k_[g][0];
+    if (o_.zero_skew) group_k_[g][2] = 0.0;
+  }
+  shared_k_ = group_k_[0];
+  for (int i = 0; i < 5; ++i) {
+    const bool tied = (i == 1 && o_.square_pixels) || (i == 2 && o_.zero_skew) || fixed[i];
+    for (int g = 0; g < ng; ++g) group_const_[g][i] = tied || layout_.from_shared[i];
+    shared_const_[i] = tied || !layout_.from_shared[i];
+  }
+
+  // Distortion per group; r2 of the piecewise model from the data when not given.
+  dist_.resize(ng);
+  dist_init_.resize(ng);
+  std::vector<double> max_r(ng, 0.0);
+  for (const auto& ob : p_.observations) {
+    const int g = p_.frames[ob.frame].zoom_group;
+    max_r[g] = std::max(max_r[g], Normalise(p_.groups[g].intrinsics, ob.pixel).norm());
+  }
+  for (int g = 0; g < ng; ++g) {
+    Distortion d = p_.groups[g].distortion;
+    if (d.model != o_.distortion_model) d = Distortion::Identity(o_.distortion_model, 1.0);
+    if (d.model == DistortionModel::kPiecewise && !(d.r2 > 0.0)) d.r2 = max_r[g] > 0.0 ? max_r[g] : 1.0;
+    if (d.model == DistortionModel::kPiecewise && p_.groups[g].distortion.model != d.model) {
+      d.r2 = max_r[g] > 0.0 ? max_r[g] : 1.0;
+    }
+    for (int i = NumDistortionCoeffs(d.model); i < kMaxDistortionCoeffs; ++i) d.coeffs[i] = 0.0;
+    dist_init_[g] = d;
+    for (int i = 0; i < kMaxDistortionCoeffs; ++i) dist_[g][i] = d.coeffs[i];
+  }
+
+  // Rotations.
+  rot_.resize(p_.frames.size());
+  for (size_t f = 0; f < p_.frames.size(); ++f) {
+    const Eigen::Matrix3d r = NearestRotation(p_.frames[f].ref_from_cam);
+    if (o_.rotation_model == BundleRotationModel::kPanTilt) {
+      const PanTiltRoll a = PanTiltRollFromOrientation(r);
+      rot_[f] = {DegToRad(a.pan_deg), DegToRad(a.tilt_deg), 0.0, 0.0};
+    } else {
+      const Eigen::Quaterniond q(r);
+      rot_[f] = {q.x(), q.y(), q.z(), q.w()};
+    }
+  }
+
+  // Rays.
+  point_used_.assign(num_points_, false);
+  rays_.assign(num_points_, {0.0, 0.0, 1.0});
+  std::vector<bool> seeded(num_points_, false);
+  for (const auto& ob : p_.observations) point_used_[ob.point] = true;
+  if (!p_.initial_rays.empty()) {
+    for (int i = 0; i < num_points_; ++i) {
+      const Eigen::Vector3d r = p_.initial_rays[i].normalized();
+      rays_[i] = {r.x(), r.y(), r.z()};
+    }
+  } else {
+    for (const auto& ob : p_.observations) {
+      if (seeded[ob.point]) continue;
+      seeded[ob.point] = true;
+      const int g = p_.frames[ob.frame].zoom_group;
+      const Intrinsics k = FromArray(group_k_[g]);
+      const Eigen::Vector2d x = UndistortRoughly(dist_init_[g], Normalise(k, ob.pixel));
+      const Eigen::Vector3d r = (FrameOrientation(ob.frame) * Eigen::Vector3d(x.x(), x.y(), 1.0)).normalized();
+      rays_[ob.point] = {r.x(), r.y(), r.z()};
+    }
+  }
+
+  use_priors_ = o_.prior_sigma_deg.has_value() && !o_.fix_rotations;
+  encoder_const_ = {!o_.estimate_pan_scale, !o_.estimate_pan_offset, !o_.estimate_tilt_scale,
+                    !o_.estimate_tilt_offset};
+}
+
+// Adds `data` with the elements marked in `constant` held; returns false when every element is.
+bool AddWithSubset(ceres::Problem* problem, double* data, int size, const std::vector<int>& constant) {
+  if (static_cast<int>(constant.size()) == size) {
+    problem->AddParameterBlock(data, size);
+    problem->SetParameterBlockConstant(data);
+    return false;
+  }
+  if (constant.empty()) {
+    problem->AddParameterBlock(data, size);
+  } else {
+    problem->AddParameterBlock(data, size, new ceres::SubsetManifold(size, constant));
+  }
+  return true;
+}
+
+std::vector<int> Indices(const bool* flags, int n) {
+  std::vector<int> out;
+  for (int i = 0; i < n; ++i) {
+    if (flags[i]) out.push_back(i);
+  }
+  return out;
+}
+
+Result<void> BundleBuilder::BuildProblem(bool robust_priors) {
+  ceres::Problem::Options po;
+  po.manifold_ownership = ceres::TAKE_OWNERSHIP;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  problem_ = std::make_unique<ceres::Problem>(po);
+  ceres::Problem& pr = *problem_;
+
+  const int ng = static_cast<int>(p_.groups.size());
+  for (int g = 0; g < ng; ++g) AddWithSubset(&pr, group_k_[g].data(), 5, Indices(group_const_[g].data(), 5));
+  AddWithSubset(&pr, shared_k_.data(), 5, Indices(shared_const_.data(), 5));
+  for (int g = 0; g < ng; ++g) {
+    std::array<bool, kMaxDistortionCoeffs> c{};
+    for (int i = 0; i < kMaxDistortionCoeffs; ++i) {
+      c[i] = o_.fix_distortion || i >= NumDistortionCoeffs(dist_init_[g].model);
+    }
+    AddWithSubset(&pr, dist_[g].data(), kMaxDistortionCoeffs, Indices(c.data(), kMaxDistortionCoeffs));
+  }
+  const bool general = o_.rotation_model == BundleRotationModel::kGeneral;
+  for (size_t f = 0; f < p_.frames.size(); ++f) {
+    if (general) {
+      pr.AddParameterBlock(rot_[f].data(), 4, new ceres::EigenQuaternionManifold);
+    } else {
+      pr.AddParameterBlock(rot_[f].data(), 2);
+    }
+    if (RotationFixed(static_cast<int>(f))) pr.SetParameterBlockConstant(rot_[f].data());
+  }
+  for (int i = 0; i < num_points_; ++i) {
+    if (point_used_[i]) pr.AddParameterBlock(rays_[i].data(), 3, new ceres::SphereManifold<3>());
+  }
+  AddWithSubset(&pr, encoder_.data(), 4, Indices(encoder_const_.data(), 4));
+
+  // Every initial ray must be in front of each camera that sees it, or the residual is undefined.
+  for (const auto& ob : p_.observations) {
+    const Eigen::Vector3d d =
+        FrameOrientation(ob.frame).transpose() * Eigen::Vector3d(rays_[ob.point][0], rays_[ob.point][1], rays_[ob.point][2]);
+    if (!(d.z() > 1e-6)) {
+      return MakeError(Errc::kDegenerateInput,
+                       Cat("point ", ob.point, " is behind frame ", ob.frame, " under the initial orientation"));
+    }
+  }
+
+  for (const auto& ob : p_.observations) {
+    const int g = p_.frames[ob.frame].zoom_group;
+    ceres::CostFunction* cost =
+        general ? bundle_internal::ReprojectionCostGeneral::Create(layout_, dist_init_[g].model, dist_init_[g].r2, ob.pixel)
+                : bundle_internal::ReprojectionCostPanTilt::Create(layout_, dist_init_[g].model, dist_init_[g].r2, ob.pixel);
+    ceres::LossFunction* loss = nullptr;
+    if (o_.loss == BundleLoss::kHuber) loss = new ceres::HuberLoss(o_.loss_scale_px);
+    if (o_.loss == BundleLoss::kCauchy) loss = new ceres::CauchyLoss(o_.loss_scale_px);
+    pr.AddResidualBlock(cost, loss, group_k_[g].data(), shared_k_.data(), dist_[g].data(),
+                        rot_[ob.frame].data(), rays_[ob.point].data());
+    num_reprojection_residuals_ += 2;
+  }
+  if (use_priors_) {
+    const double sigma_rad = DegToRad(*o_.prior_sigma_deg);
+    for (size_t f = 0; f < p_.frames.size(); ++f) {
+      const auto& fr = p_.frames[f];
+      if (!fr.pan_deg && !fr.tilt_deg) continue;
+      const bool rot_const = RotationFixed(static_cast<int>(f));
+      const bool enc_const = std::all_of(encoder_const_.begin(), encoder_const_.end(), [](bool b) { return b; });
+      if (rot_const && enc_const) continue;  // nothing left for this prior to move
+      bundle_internal::PriorSpec spec;
+      spec.has_pan = fr.pan_deg.has_value();
+      spec.has_tilt = fr.tilt_deg.has_value();
+      spec.pan_rad = DegToRad(fr.pan_deg.value_or(0.0));
+      spec.tilt_rad = DegToRad(fr.tilt_deg.value_or(0.0));
+      spec.sigma_rad = sigma_rad;
+      ceres::CostFunction* cost = general ? bundle_internal::AnglePriorCostGeneral::Create(spec)
+                                          : bundle_internal::AnglePriorCostPanTilt::Create(spec);
+      ceres::LossFunction* loss = robust_priors ? new ceres::CauchyLoss(o_.outvote_sigmas) : nullptr;
+      pr.AddResidualBlock(cost, loss, rot_[f].data(), encoder_.data());
+      num_prior_residuals_ += (spec.has_pan ? 1 : 0) + (spec.has_tilt ? 1 : 0);
+    }
+  }
+  return {};
+}
+
+bool BundleBuilder::AnyPriorOutvoted() const {
+  if (!use_priors_) return false;
+  const double thr = std::max(o_.outvote_sigmas * *o_.prior_sigma_deg, o_.outvote_min_deg);
+  const auto wrap = [](double deg) { return RadToDeg(bundle_internal::WrapAngle(DegToRad(deg))); };
+  for (size_t f = 0; f < p_.frames.size(); ++f) {
+    const PanTiltRoll a = PanTiltRollFromOrientation(FrameOrientation(static_cast<int>(f)));
+    const auto& in = p_.frames[f];
+    if (in.pan_deg && std::abs(wrap(a.pan_deg - (encoder_[0] * *in.pan_deg + RadToDeg(encoder_[1])))) > thr) return true;
+    if (in.tilt_deg && std::abs(wrap(a.tilt_deg - (encoder_[2] * *in.tilt_deg + RadToDeg(encoder_[3])))) > thr) return true;
+  }
+  return false;
+}
+
+Result<ceres::Solver::Summary> BundleBuilder::SolveOnce(bool robust_priors) {
+  num_reprojection_residuals_ = 0;
+  num_prior_residuals_ = 0;
+  if (auto b = BuildProblem(robust_priors); !b) return std::unexpected(b.error());
+  ceres::Problem& pr = *problem_;
+  ceres::Solver::Options so;
+  so.minimizer_type = ceres::TRUST_REGION;
+  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  so.linear_solver_type = p_.frames.size() > 60 && ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)
+                              ? ceres::SPARSE_SCHUR
+                              : ceres::DENSE_SCHUR;
+  auto* ordering = new ceres::ParameterBlockOrdering;
+  for (int i = 0; i < num_points_; ++i) {
+    if (point_used_[i]) ordering->AddElementToGroup(rays_[i].data(), 0);
+  }
+  std::vector<double*> blocks;
+  pr.GetParameterBlocks(&blocks);
+  for (double* b : blocks) {
+    if (!ordering->IsMember(b)) ordering->AddElementToGroup(b, 1);
+  }
+  so.linear_solver_ordering.reset(ordering);
+  so.max_num_iterations = o_.max_iterations;
+  so.function_tolerance = o_.function_tolerance;
+  so.gradient_tolerance = o_.gradient_tolerance;
+  so.parameter_tolerance = o_.parameter_tolerance;
+  so.num_threads = o_.num_threads;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &pr, &summary);
+  if (summary.termination_type == ceres::FAILURE || !std::isfinite(summary.final_cost)) {
+    return MakeError(Errc::kSolverFailure, "Ceres failed: " + summary.message);
+  }
+  return summary;
+}
+
+Result<RotatingBundleResult> BundleBuilder::Run() {
+  if (auto v = Validate(); !v) return std::unexpected(v.error());
+  InitialiseParameters();
+  auto first = SolveOnce(false);
+  if (!first) return std::unexpected(first.error());
+  ceres::Solver::Summary summary = *first;
+  int iterations = static_cast<int>(summary.iterations.size()) - 1;
+  bool resolved = false;
+  if (o_.robust_priors && AnyPriorOutvoted()) {
+    // The quadratic priors disagree grossly with the images: solve again from here with the priors
+    // under a Cauchy loss, so that the images win instead of a compromise.
+    auto second = SolveOnce(true);
+    if (!second) return std::unexpected(second.error());
+    summary = *second;
+    iterations += static_cast<int>(summary.iterations.size()) - 1;
+    resolved = true;
+  }
+  ceres::Problem& pr = *problem_;
+  std::vector<double*> blocks;
+  pr.GetParameterBlocks(&blocks);
+
+  RotatingBundleResult res;
+  const int ng = static_cast<int>(p_.groups.size());
+  for (int g = 0; g < ng; ++g) {
+    std::array<double, 5> k{};
+    for (int i = 0; i < 5; ++i) k[i] = layout_.from_shared[i] ? shared_k_[i] : group_k_[g][i];
+    if (o_.square_pixels) k[1] = k[0];
+    res.intrinsics.push_back(FromArray(k));
+    Distortion d = dist_init_[g];
+    for (int i = 0; i < kMaxDistortionCoeffs; ++i) d.coeffs[i] = dist_[g][i];
+    res.distortion.push_back(d);
+  }
+  res.encoder = {encoder_[0], RadToDeg(encoder_[1]), encoder_[2], RadToDeg(encoder_[3])};
+  for (size_t f = 0; f < p_.frames.size(); ++f) {
+    BundleFrameResult fr;
+    fr.id = p_.frames[f].id;
+    fr.ref_from_cam = FrameOrientation(static_cast<int>(f));
+    fr.angles = PanTiltRollFromOrientation(fr.ref_from_cam);
+    const auto& in = p_.frames[f];
+    if (use_priors_) {
+      const auto wrap = [](double deg) { return RadToDeg(bundle_internal::WrapAngle(DegToRad(deg))); };
+      const double thr = std::max(o_.outvote_sigmas * *o_.prior_sigma_deg, o_.outvote_min_deg);
+      if (in.pan_deg) {
+        fr.pan_prior_residual_deg = wrap(fr.angles.pan_deg - (res.encoder.pan_scale * *in.pan_deg + res.encoder.pan_offset_deg));
+        if (std::abs(*fr.pan_prior_residual_deg) > thr) res.priors_outvoted = true;
+      }
+      if (in.tilt_deg) {
+        fr.tilt_prior_residual_deg =
+            wrap(fr.angles.tilt_deg - (res.encoder.tilt_scale * *in.tilt_deg + res.encoder.tilt_offset_deg));
+        if (std::abs(*fr.tilt_prior_residual_deg) > thr) res.priors_outvoted = true;
+      }
+    }
+    res.frames.push_back(fr);
+  }
+  for (int i = 0; i < num_points_; ++i) res.rays.emplace_back(rays_[i][0], rays_[i][1], rays_[i][2]);
+
+  // RMS of the plain reprojection residuals (no loss, no priors).
+  double sum_sq = 0.0;
+  for (const auto& ob : p_.observations) {
+    const int g = p_.frames[ob.frame].zoom_group;
+    double px[2];
+    const Eigen::Matrix3d r = FrameOrientation(ob.frame);
+    if (!bundle_internal::ProjectToPixel(layout_, dist_init_[g].model, dist_init_[g].r2, group_k_[g].data(),
+                                         shared_k_.data(), dist_[g].data(), r, rays_[ob.point].data(), px)) {
+      return MakeError(Errc::kSolverFailure, Cat("point ", ob.point, " ended behind frame ", ob.frame));
+    }
+    sum_sq += (Eigen::Vector2d(px[0], px[1]) - ob.pixel).squaredNorm();
+  }
+  res.rms_px = std::sqrt(sum_sq / num_reprojection_residuals_);
+  res.initial_cost = first->initial_cost;
+  res.robust_prior_resolve = resolved;
+  res.final_cost = summary.final_cost;
+  res.termination = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " + summary.message;
+  res.iterations = iterations;
+  res.converged = summary.termination_type == ceres::CONVERGENCE;
+  res.num_residuals = num_reprojection_residuals_ + num_prior_residuals_;
+  res.num_free_params = 0;
+  for (double* b : blocks) {
+    if (!pr.IsParameterBlockConstant(b)) res.num_free_params += pr.ParameterBlockTangentSize(b);
+  }
+  const int dof = res.num_residuals - res.num_free_params;
+  res.residual_variance = dof > 0 ? 2.0 * res.final_cost / dof : 0.0;
+  if (o_.compute_uncertainty) ComputeUncertainty(&res);
+  return res;
+}
+
+void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
+  ceres::Problem& pr = *problem_;
+  const int ng = static_cast<int>(p_.groups.size());
+  // Column layout: rays first (2 tangent coordinates each), then everything else that is free.
+  std::vector<Block> ray_blocks, other_blocks;
+  for (int i = 0; i < num_points_; ++i) {
+    if (point_used_[i]) ray_blocks.push_back({rays_[i].data(), 2, {}});
+  }
+  const auto add_other = [&](double* data, const bool* constant, int size, ParamInfo::Kind kind, int group) {
+    if (pr.IsParameterBlockConstant(data)) return;
+    Block b{data, pr.ParameterBlockTangentSize(data), {}};
+    for (int i = 0; i < size; ++i) {
+      if (constant == nullptr || !constant[i]) b.info.push_back({kind, group, i});
+    }
+    other_blocks.push_back(std::move(b));
+  };
+  for (int g = 0; g < ng; ++g) add_other(group_k_[g].data(), group_const_[g].data(), 5, ParamInfo::Kind::kIntrinsic, g);
+  add_other(shared_k_.data(), shared_const_.data(), 5, ParamInfo::Kind::kIntrinsic, -1);
+  for (int g = 0; g < ng; ++g) {
+    std::array<bool, kMaxDistortionCoeffs> c{};
+    for (int i = 0; i < kMaxDistortionCoeffs; ++i) c[i] = o_.fix_distortion || i >= NumDistortionCoeffs(dist_init_[g].model);
+    add_other(dist_[g].data(), c.data(), kMaxDistortionCoeffs, ParamInfo::Kind::kDistortion, g);
+  }
+  for (size_t f = 0; f < p_.frames.size(); ++f) {
+    if (pr.IsParameterBlockConstant(rot_[f].data())) continue;
+    Block b{rot_[f].data(), pr.ParameterBlockTangentSize(rot_[f].data()), {}};
+    for (int i = 0; i < b.tangent_size; ++i) b.info.push_back({ParamInfo::Kind::kRotation, static_cast<int>(f), i});
+    other_blocks.push_back(std::move(b));
+  }
+  add_other(encoder_.data(), encoder_const_.data(), 4, ParamInfo::Kind::kEncoder, -1);
+
+  ceres::Problem::EvaluateOptions eo;
+  for (const auto& b : ray_blocks) eo.parameter_blocks.push_back(b.data);
+  for (const auto& b : other_blocks) eo.parameter_blocks.push_back(b.data);
+  ceres::CRSMatrix jac;
+  double cost = 0.0;
+  if (!pr.Evaluate(eo, &cost, nullptr, nullptr, &jac)) return;
+
+  const int nr = 2 * static_cast<int>(ray_blocks.size());
+  int no = 0;
+  std::vector<ParamInfo> info;
+  for (const auto& b : other_blocks) {
+    no += b.tangent_size;
+    info.insert(info.end(), b.info.begin(), b.info.end());
+  }
+  if (no == 0) {
+    res->stddev.assign(ng, {});
+    return;
+  }
+  // H = J^T J, assembled row by row: the ray-ray part is 2x2 block diagonal (each residual sees one
+  // ray), so only A (per ray), B (ray x other) and C (other x other) are kept.
+  std::vector<Eigen::Matrix2d> a(ray_blocks.size(), Eigen::Matrix2d::Zero());
+  Eigen::MatrixXd c = Eigen::MatrixXd::Zero(no, no);
+  // Accumulate per ray a dense 2 x no block only over the columns it touches.
+  std::vector<std::vector<int>> ray_cols(ray_blocks.size());
+  std::vector<std::vector<Eigen::Vector2d>> ray_vals(ray_blocks.size());
+  for (int row = 0; row < jac.num_rows; ++row) {
+    int ray = -1;
+    Eigen::Vector2d ray_j = Eigen::Vector2d::Zero();
+    std::vector<std::pair<int, double>> others;
+    for (int k = jac.rows[row]; k < jac.rows[row + 1]; ++k) {
+      const int col = jac.cols[k];
+      if (col < nr) {
+        ray = col / 2;
+        ray_j(col % 2) = jac.values[k];
+      } else {
+        others.emplace_back(col - nr, jac.values[k]);
+      }
+    }
+    for (const auto& [i, vi] : others) {
+      for (const auto& [j, vj] : others) c(i, j) += vi * vj;
+    }
+    if (ray >= 0) {
+      a[ray] += ray_j * ray_j.transpose();
+      for (const auto& [i, vi] : others) {
+        auto& cols = ray_cols[ray];
+        auto it = std::find(cols.begin(), cols.end(), i);
+        if (it == cols.end()) {
+          cols.push_back(i);
+          ray_vals[ray].push_back(ray_j * vi);
+        } else {
+          ray_vals[ray][it - cols.begin()] += ray_j * vi;
+        }
+      }
+    }
+  }
+  // S = C - B^T A^-1 B, the information of the non-ray parameters with the rays marginalised.
+  Eigen::MatrixXd s = c;
+  for (size_t r = 0; r < ray_blocks.size(); ++r) {
+    const double det = a[r].determinant();
+    if (!(std::abs(det) > 1e-300)) continue;
+    const Eigen::Matrix2d ainv = a[r].inverse();
+    const auto& cols = ray_cols[r];
+    const auto& vals = ray_vals[r];
+    for (size_t i = 0; i < cols.size(); ++i) {
+      const Eigen::Vector2d t = ainv * vals[i];
+      for (size_t j = 0; j < cols.size(); ++j) s(cols[i], cols[j]) -= t.dot(vals[j]);
+    }
+  }
+  s = 0.5 * (s + s.transpose());
+  // Rank-revealing inverse of the Jacobi-scaled information.
+  Eigen::VectorXd d = s.diagonal().cwiseMax(0.0).cwiseSqrt();
+  const double dmax = d.maxCoeff();
+  std::vector<bool> unobservable(no, false);
+  Eigen::VectorXd dinv(no);
+  for (int i = 0; i < no; ++i) {
+    if (!(d(i) > 1e-12 * dmax)) {
+      unobservable[i] = true;
+      dinv(i) = 0.0;
+    } else {
+      dinv(i) = 1.0 / d(i);
+    }
+  }
+  const Eigen::MatrixXd sn = dinv.asDiagonal() * s * dinv.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(sn);
+  const Eigen::VectorXd& lambda = eig.eigenvalues();
+  const Eigen::MatrixXd& v = eig.eigenvectors();
+  const double lmax = lambda.maxCoeff();
+  Eigen::VectorXd inv_l = Eigen::VectorXd::Zero(no);
+  Eigen::VectorXd null_weight = Eigen::VectorXd::Zero(no);
+  for (int k = 0; k < no; ++k) {
+    if (lambda(k) > o_.rank_tolerance * lmax) {
+      inv_l(k) = 1.0 / lambda(k);
+    } else {
+      null_weight += v.col(k).cwiseAbs2();
+    }
+  }
+  for (int i = 0; i < no; ++i) {
+    if (null_weight(i) > 1e-2) unobservable[i] = true;
+  }
+  const Eigen::MatrixXd cov_n = v * inv_l.asDiagonal() * v.transpose();
+  const double s2 = res->residual_variance;
+  // Nearly degenerate motion (e.g. identical frames whose solved rotations differ by noise) leaves
+  // a direction that is observable only through the noise: its deviation is absurd rather than
+  // infinite. Such a parameter is reported unobservable, not as a huge number.
+  const double size_px = std::max(p_.image_size.width, p_.image_size.height);
+  for (int i = 0; i < no; ++i) {
+    if (unobservable[i]) continue;
+    const double sd = std::sqrt(std::max(0.0, cov_n(i, i) * s2)) * dinv(i);
+    const ParamInfo& pi = info[i];
+    double limit = std::numeric_limits<double>::infinity();
+    switch (pi.kind) {
+      case ParamInfo::Kind::kIntrinsic: {
+        const int g = pi.group < 0 ? 0 : pi.group;
+        const double* k = pi.group < 0 ? shared_k_.data() : group_k_[g].data();
+        if (pi.index <= 1) limit = kMaxRelativeFocalStddev * std::abs(k[pi.index]);
+        if (pi.index == 2) limit = kMaxRelativeFocalStddev * std::abs(k[0]);
+        if (pi.index >= 3) limit = size_px;
+        break;
+      }
+      case ParamInfo::Kind::kDistortion: limit = kMaxDistortionStddev; break;
+      case ParamInfo::Kind::kRotation: limit = kMaxRotationStddevRad; break;
+      case ParamInfo::Kind::kEncoder: break;
+    }
+    if (!(sd <= limit)) unobservable[i] = true;
+  }
+
+  res->stddev.assign(ng, {});
+  std::set<std::string> names;
+  for (int i = 0; i < no; ++i) {
+    const ParamInfo& pi = info[i];
+    const bool bad = unobservable[i];
+    if (bad) {
+      switch (pi.kind) {
+        case ParamInfo::Kind::kIntrinsic:
+          if ((pi.index == 0) && o_.square_pixels) names.insert("focal");
+          else if (pi.index >= 3) names.insert("principal_point");
+          else names.insert(kIntrinsicNames[pi.index]);
+          break;
+        case ParamInfo::Kind::kDistortion: names.insert("distortion"); break;
+        case ParamInfo::Kind::kRotation: names.insert("rotation"); break;
+        case ParamInfo::Kind::kEncoder: break;
+      }
+      continue;
+    }
+    if (pi.kind != ParamInfo::Kind::kIntrinsic) continue;
+    const double sd = std::sqrt(std::max(0.0, cov_n(i, i) * s2)) * dinv(i);
+    for (int g = 0; g < ng; ++g) {
+      if (pi.group != -1 && pi.group != g) continue;
+      auto& st = res->stddev[g];
+      std::optional<double>* slot[5] = {&st.fx, &st.fy, &st.skew, &st.cx, &st.cy};
+      *slot[pi.index] = sd;
+    }
+  }
+  res->unobservable.assign(names.begin(), names.end());
+}
+
+}  // namespace
+
+Result<RotatingBundleResult> SolveRotatingBundle(const RotatingBundleProblem& problem,
+                                                 const RotatingBundleOptions& options) {
+  BundleBuilder builder(problem, options);
+  return builder.Run();
+}
+
+}  // namespace ptzcal::calib

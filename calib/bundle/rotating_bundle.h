@@ -1,0 +1,190 @@
+// Rotating-camera bundle adjustment: the maximum-likelihood refinement of Hartley, "Self-calibration
+// of stationary cameras", Section 8 (Levenberg-Marquardt over K, the rotations R_j and the scene
+// points, with any calibration parameter fixable), generalised to
+//   - one K and one distortion model (Ma, Chen & Moore models (6), (7), (12)) per zoom setting,
+//   - the physical pan-tilt composition of calib/core/rotation.h or a general rotation with roll,
+//   - soft priors from the hardware pan/tilt (with an optional per-axis encoder scale and offset),
+//     or rotations held fixed (Hartley Section 13, "using knowledge of the rotation"),
+//   - a robust loss, and the uncertainty of the intrinsics (Gauss-Newton covariance scaled by the
+//     residual variance) with the parameters the motion leaves unobservable (Section 12).
+// Scene points are unit rays in the reference frame (the points at infinity of Section 3); the
+// rays are eliminated first (Schur complement), so the cost grows linearly in the points.
+//
+// All angles in and out follow calib/core/rotation.h: ref_from_cam = R_y(pan) R_x(tilt) R_z(roll).
+// The docs live in docs/bundle.md.
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calib/core/camera_model.h"
+#include "calib/core/distortion.h"
+#include "calib/core/error.h"
+#include "calib/core/rotation.h"
+
+namespace ptzcal::calib {
+
+// One zoom setting: the frames taken at it share these intrinsics and this distortion.
+struct BundleZoomGroup {
+  Intrinsics intrinsics;  // initial value (e.g. from a closed form)
+  // Initial distortion. Used as the start when its model equals RotatingBundleOptions::
+  // distortion_model, otherwise that model's identity is the start. For the piecewise model a
+  // positive r2 is kept; r2 <= 0 means "set r2 from the data" (the largest normalised radius of the
+  // group's observations under the initial intrinsics). r2 is never changed during a solve.
+  Distortion distortion;
+};
+
+struct BundleFrame {
+  std::string id;                                              // free text, echoed in the result
+  int zoom_group = 0;                                          // index into problem.groups
+  // Initial orientation. Orthonormal to 1e-3 (else kInvalidArgument); the nearest rotation is used.
+  Eigen::Matrix3d ref_from_cam = Eigen::Matrix3d::Identity();
+  // Angles the hardware reported for this frame, in degrees (rotation.h convention, before any
+  // encoder correction). Either may be missing; a frame without them gets no prior.
+  std::optional<double> pan_deg;
+  std::optional<double> tilt_deg;
+};
+
+struct BundleObservation {
+  int frame = 0;          // index into problem.frames
+  int point = 0;          // scene point id, 0 .. num_points-1 (num_points = max id + 1)
+  Eigen::Vector2d pixel;  // measured, distorted pixel (origin at the top-left pixel corner)
+};
+
+struct RotatingBundleProblem {
+  ImageSize image_size;
+  std::vector<BundleZoomGroup> groups;
+  std::vector<BundleFrame> frames;
+  std::vector<BundleObservation> observations;
+  // Optional initial ray per point (any non-zero length; normalised internally), in the reference
+  // frame; at least max point id + 1 of them (rays nobody observes are returned unchanged). Empty:
+  // each ray is back-projected from its first observation through the initial intrinsics,
+  // distortion and orientation.
+  std::vector<Eigen::Vector3d> initial_rays;
+  // The frame whose orientation is held fixed (the gauge). Its initial ref_from_cam is kept.
+  int reference_frame = 0;
+};
+
+// Selects intrinsic parameters by name, in Intrinsics order [fx, fy, skew, cx, cy].
+struct IntrinsicsMask {
+  bool fx = false;
+  bool fy = false;
+  bool skew = false;
+  bool cx = false;
+  bool cy = false;
+};
+
+enum class BundleRotationModel {
+  kPanTilt,  // ref_from_cam = R_y(pan) R_x(tilt), two angles per frame, no roll (physical head)
+  kGeneral,  // any rotation (unit quaternion on a manifold): pan, tilt and roll
+};
+
+enum class BundleLoss { kNone, kHuber, kCauchy };
+
+struct RotatingBundleOptions {
+  // Intrinsics held at their initial value, in every group.
+  IntrinsicsMask fixed;
+  // Intrinsics shared by all zoom groups (group 0's initial value is the start). E.g. the
+  // principal point of a lens that does not wander with zoom.
+  IntrinsicsMask shared;
+  bool square_pixels = false;  // fy == fx in each group (fy's own value ignored)
+  bool zero_skew = false;      // skew held at 0
+  DistortionModel distortion_model = DistortionModel::kNone;
+  bool fix_distortion = false;  // hold the distortion at its initial value
+
+  BundleRotationModel rotation_model = BundleRotationModel::kGeneral;
+
+  // Hardware angle priors: residual (angle - (scale * reported + offset)) / sigma for every frame
+  // that carries pan_deg / tilt_deg (the reference frame too, which anchors the offset).
+  // nullopt: no priors. Must be > 0 unless fix_rotations is true.
+  std::optional<double> prior_sigma_deg;
+  // Hold every frame's orientation at its initial ref_from_cam (Hartley Section 13's known
+  // rotation). Priors are then meaningless and ignored.
+  bool fix_rotations = false;
+  // Per-axis encoder correction estimated together with everything else (only with priors):
+  // true angle = scale * reported + offset. Held at scale 1, offset 0 when false.
+  bool estimate_pan_scale = false;
+  bool estimate_pan_offset = false;
+  bool estimate_tilt_scale = false;
+  bool estimate_tilt_offset = false;
+  // A prior is "outvoted" when the solved angle differs from the (corrected) hardware angle by
+  // more than max(outvote_sigmas * prior_sigma_deg, outvote_min_deg).
+  double outvote_sigmas = 5.0;
+  double outvote_min_deg = 1.0;
+  // Priors are quadratic. When a solve ends with a prior outvoted, it is solved again from there
+  // with the priors under a Cauchy loss of scale outvote_sigmas (in sigmas), so that the images win
+  // instead of a compromise (false: keep the compromise).
+  bool robust_priors = true;
+
+  BundleLoss loss = BundleLoss::kNone;
+  double loss_scale_px = 1.0;  // Huber / Cauchy scale, pixels (> 0)
+
+  int max_iterations = 100;
+  double function_tolerance = 1e-14;
+  double gradient_tolerance = 1e-14;
+  double parameter_tolerance = 1e-12;
+  int num_threads = 1;
+  bool compute_uncertainty = true;
+  // Relative eigenvalue (of the Jacobi-scaled marginal information) below which a direction counts
+  // as unobservable. A parameter is also reported unobservable when its deviation is absurd: above
+  // 50% of the focal length (fx, fy, skew), above the image size (cx, cy), above 1 (a distortion
+  // coefficient) or above 0.5 rad (a rotation).
+  double rank_tolerance = 1e-10;
+};
+
+struct BundleFrameResult {
+  std::string id;
+  Eigen::Matrix3d ref_from_cam = Eigen::Matrix3d::Identity();
+  PanTiltRoll angles;  // PanTiltRollFromOrientation(ref_from_cam)
+  // Solved minus (corrected) hardware angle, degrees; nullopt when the frame had no prior.
+  std::optional<double> pan_prior_residual_deg;
+  std::optional<double> tilt_prior_residual_deg;
+};
+
+// Standard deviation per *free* intrinsic parameter (nullopt: fixed, tied to another one, or
+// unobservable -- see RotatingBundleResult::unobservable).
+struct IntrinsicsStddev {
+  std::optional<double> fx, fy, skew, cx, cy;
+};
+
+struct EncoderCorrection {
+  double pan_scale = 1.0;
+  double pan_offset_deg = 0.0;
+  double tilt_scale = 1.0;
+  double tilt_offset_deg = 0.0;
+};
+
+struct RotatingBundleResult {
+  std::vector<Intrinsics> intrinsics;          // per zoom group
+  std::vector<Distortion> distortion;          // per zoom group
+  // Per zoom group; empty when !compute_uncertainty or the Jacobian could not be evaluated.
+  std::vector<IntrinsicsStddev> stddev;
+  std::vector<BundleFrameResult> frames;       // per frame, same order as the problem
+  std::vector<Eigen::Vector3d> rays;           // per point, unit, reference frame
+  EncoderCorrection encoder;
+  // Parameters the motion (and priors) leave undetermined, each name once, from:
+  // "focal", "fx", "fy", "skew", "principal_point", "distortion", "rotation". ("focal" replaces
+  // fx/fy when square pixels tie them.)
+  std::vector<std::string> unobservable;
+  double rms_px = 0.0;           // RMS of the reprojection residuals (per coordinate), final
+  double initial_cost = 0.0;     // Ceres cost 0.5 * sum r^2 (including priors, with the loss)
+  double final_cost = 0.0;
+  std::string termination;       // Ceres' termination type and message
+  int iterations = 0;
+  bool converged = false;        // Ceres reported CONVERGENCE
+  bool priors_outvoted = false;  // some hardware angle disagrees grossly with the images
+  bool robust_prior_resolve = false;  // the second, robust-prior solve was run
+  int num_residuals = 0;
+  int num_free_params = 0;       // tangent-space parameters actually estimated
+  double residual_variance = 0.0;  // 2 * final_cost / (num_residuals - num_free_params)
+};
+
+// Validates the problem (sizes, indices, finiteness, at least two frames, non-identical points,
+// options) and solves it. Errors: kInvalidArgument, kTooFewPoints, kDegenerateInput,
+// kDegenerateMotion, kNonFinite, kSolverFailure.
+Result<RotatingBundleResult> SolveRotatingBundle(const RotatingBundleProblem& problem,
+                                                 const RotatingBundleOptions& options = {});
+
+}  // namespace ptzcal::calib
