@@ -9,7 +9,7 @@
 //
 // Implementations need not be thread-safe: one owner calls them (the daemon's event loop, or a
 // worker while it holds the device). Constructors do not touch the device; Open() does.
-// Soft limits are enforced by SoftLimitedPtz (drivers/soft_limits.h), a decorator that wraps any
+// Soft limits are enforced by SoftLimitedPtz (drivers/common/soft_limits.h), a decorator that wraps any
 // driver, so that the rule "nothing outside the limits is ever sent" is written once.
 #pragma once
 

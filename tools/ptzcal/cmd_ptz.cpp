@@ -1,0 +1,335 @@
+// `ptzcal ptz`: PTZ bring-up on real hardware, or against the built-in simulated camera on a pty
+// (--simulate). Drivers come from the PtzDriverMaker registry (ptz_driver_makers.h); this file
+// registers the serial ones (pelco-d, visca) and VISCA over IP (visca-ip). Every move goes
+// through SoftLimitedPtz with the limits given by --pan-min ... --zoom-max. docs/serial.md
+// documents every flag and the output format.
+#include <cstdio>
+#include <memory>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "drivers/common/soft_limits.h"
+#include "drivers/pelco_d/pelco_d_driver.h"
+#include "drivers/sim/sim_pelco_d.h"
+#include "drivers/sim/sim_visca.h"
+#include "drivers/visca/visca_driver.h"
+#include "tools/ptzcal/command.h"
+#include "tools/ptzcal/ptz_driver_makers.h"
+
+namespace ptzcal::tools {
+namespace {
+
+using drivers::Errc;
+using drivers::MakeError;
+using drivers::PtzDriver;
+using drivers::Result;
+
+Result<long> IntOption(const ArgParser& a, const char* name, long fallback, long lo, long hi) {
+  long v = fallback;
+  if (auto e = a.GetInt(name, &v)) return MakeError(Errc::kInvalidArgument, *e);
+  if (v < lo || v > hi)
+    return MakeError(Errc::kInvalidArgument, "--" + std::string(name) + " must be " + std::to_string(lo) + ".." + std::to_string(hi));
+  return v;
+}
+
+Result<drivers::SerialConfig> SerialFromArgs(const ArgParser& a, int default_baud) {
+  drivers::SerialConfig c;
+  auto dev = a.Get("device");
+  if (!dev) return MakeError(Errc::kInvalidArgument, "--device PATH is required (or --simulate)");
+  c.path = *dev;
+  auto baud = IntOption(a, "baud", default_baud, 1, 4000000);
+  if (!baud) return std::unexpected(baud.error());
+  c.baud = static_cast<int>(*baud);
+  if (auto f = a.Get("framing")) {
+    auto fr = drivers::ParseFraming(*f);
+    if (!fr) return std::unexpected(fr.error());
+    c.framing = *fr;
+  }
+  std::string rs = a.Get("rs485").value_or("off");
+  if (rs == "off") c.rs485 = drivers::Rs485Mode::kOff;
+  else if (rs == "kernel") c.rs485 = drivers::Rs485Mode::kKernel;
+  else if (rs == "echo") c.rs485 = drivers::Rs485Mode::kDiscardEcho;
+  else if (rs == "auto") c.rs485 = drivers::Rs485Mode::kKernelElseEcho;
+  else return MakeError(Errc::kInvalidArgument, "--rs485 must be off, kernel, echo or auto");
+  if (auto v = drivers::ValidateSerialConfig(c); !v) return std::unexpected(v.error());
+  return c;
+}
+
+Result<std::unique_ptr<PtzDriver>> MakePelcoD(const ArgParser& a) {
+  drivers::PelcoDOptions o;
+  auto serial = SerialFromArgs(a, 2400);
+  if (!serial) return std::unexpected(serial.error());
+  o.serial = *serial;
+  auto addr = IntOption(a, "address", 1, 1, 255);
+  if (!addr) return std::unexpected(addr.error());
+  o.address = static_cast<uint8_t>(*addr);
+  std::string model = a.Get("model").value_or("generic");
+  auto m = drivers::FindPelcoDModel(model);
+  if (!m) return MakeError(Errc::kInvalidArgument, "unknown Pelco-D model '" + model + "'");
+  o.model = *m;
+  o.expect_replies = !a.Has("one-way");
+  auto deadman = IntOption(a, "deadman-ms", 0, 0, 600000);
+  if (!deadman) return std::unexpected(deadman.error());
+  o.deadman_ms = static_cast<int>(*deadman);
+  return std::unique_ptr<PtzDriver>(std::make_unique<drivers::PelcoDDriver>(o));
+}
+
+Result<drivers::ViscaOptions> ViscaOptionsFromArgs(const ArgParser& a) {
+  drivers::ViscaOptions o;
+  auto addr = IntOption(a, "address", 1, 1, 7);
+  if (!addr) return std::unexpected(addr.error());
+  o.address = static_cast<int>(*addr);
+  std::string model = a.Get("model").value_or("evi-d70");
+  auto m = drivers::visca::FindViscaModel(model);
+  if (!m) return MakeError(Errc::kInvalidArgument, "unknown VISCA model '" + model + "'");
+  o.model = *m;
+  return o;
+}
+
+Result<std::unique_ptr<PtzDriver>> MakeVisca(const ArgParser& a) {
+  auto serial = SerialFromArgs(a, 9600);
+  if (!serial) return std::unexpected(serial.error());
+  auto o = ViscaOptionsFromArgs(a);
+  if (!o) return std::unexpected(o.error());
+  return std::unique_ptr<PtzDriver>(drivers::MakeSerialViscaDriver(*serial, *o));
+}
+
+Result<std::unique_ptr<PtzDriver>> MakeViscaIp(const ArgParser& a) {
+  drivers::visca::UdpOptions u;
+  auto host = a.Get("host");
+  if (!host) return MakeError(Errc::kInvalidArgument, "--host H is required for visca-ip");
+  u.host = *host;
+  auto port = IntOption(a, "port", drivers::visca::kDefaultIpPort, 1, 65535);
+  if (!port) return std::unexpected(port.error());
+  u.port = static_cast<uint16_t>(*port);
+  auto o = ViscaOptionsFromArgs(a);
+  if (!o) return std::unexpected(o.error());
+  return std::unique_ptr<PtzDriver>(drivers::MakeUdpViscaDriver(u, *o));
+}
+
+const std::vector<std::string> kSerialOptions = {"device", "baud", "framing", "address", "model", "rs485"};
+
+RegisterPtzDriverMaker register_pelco_d(PtzDriverMaker{
+    "pelco-d", "Pelco-D over a serial line (2400 8N1 by default)",
+    [] {
+      auto v = kSerialOptions;
+      v.push_back("deadman-ms");
+      return v;
+    }(),
+    {"one-way"}, MakePelcoD});
+RegisterPtzDriverMaker register_visca(PtzDriverMaker{"visca", "Sony VISCA over a serial line (9600 8N1 by default)",
+                                                     kSerialOptions, {}, MakeVisca});
+RegisterPtzDriverMaker register_visca_ip(PtzDriverMaker{
+    "visca-ip", "Sony VISCA over IP (UDP, port 52381 by default)", {"host", "port", "address", "model"}, {}, MakeViscaIp});
+
+void PrintUsage() {
+  std::printf(
+      "usage: ptzcal ptz --driver NAME [driver options] [limits] COMMAND [ARGS]\n"
+      "       ptzcal ptz --simulate pelco-d|visca [options] COMMAND [ARGS]\n\n"
+      "commands:\n"
+      "  status                         capabilities and the reported position\n"
+      "  move-abs PAN TILT [ZOOM]       degrees, zoom normalised 0..1 (or --zoom-raw N)\n"
+      "  move-rel DPAN DTILT [DZOOM]    degrees, normalised zoom delta\n"
+      "  move-cont PAN TILT [ZOOM]      signed speeds in [-1, 1], for --duration-ms, then stop\n"
+      "  stop | home\n\n"
+      "options: --speed F (0..1], --timeout-ms N, --no-wait, --duration-ms N, --zoom-raw N,\n"
+      "  --pan-min/--pan-max/--tilt-min/--tilt-max D, --zoom-min/--zoom-max Z, --max-continuous-ms N\n\n"
+      "drivers:\n");
+  for (const auto* m : PtzDriverMakers()) {
+    std::string opts;
+    for (const auto& o : m->options) opts += " --" + o;
+    for (const auto& f : m->flags) opts += " --" + f;
+    std::printf("  %-10s %s\n             %s\n", m->name.c_str(), m->summary.c_str(), opts.c_str());
+  }
+}
+
+void PrintPosition(const char* label, const drivers::PtzPosition& p) {
+  std::printf("%s pan_deg=%.3f tilt_deg=%.3f zoom=%.4f zoom_raw=%.0f moving=%d\n", label, p.pan_deg, p.tilt_deg, p.zoom,
+              p.zoom_raw, p.moving ? 1 : 0);
+}
+
+int Fail(const drivers::Error& e) {
+  std::fprintf(stderr, "ptzcal ptz: %s\n", e.ToString().c_str());
+  return e.code == Errc::kInvalidArgument ? kExitUsage : kExitFailure;
+}
+
+int Usage(const std::string& why) {
+  std::fprintf(stderr, "ptzcal ptz: %s (see ptzcal ptz --help)\n", why.c_str());
+  return kExitUsage;
+}
+
+bool ParseNumber(const std::string& s, double* out) {
+  ArgParser p({}, {"v"});
+  std::vector<std::string> args = {"--v", s};
+  if (p.Parse(args)) return false;
+  return !p.GetDouble("v", out).has_value();
+}
+
+int RunPtz(std::span<const std::string> args) {
+  std::set<std::string> options = {"driver", "simulate", "speed", "timeout-ms", "duration-ms", "zoom-raw",
+                                   "pan-min", "pan-max", "tilt-min", "tilt-max", "zoom-min", "zoom-max",
+                                   "max-continuous-ms"};
+  std::set<std::string> flags = {"help", "no-wait"};
+  for (const auto* m : PtzDriverMakers()) {
+    options.insert(m->options.begin(), m->options.end());
+    flags.insert(m->flags.begin(), m->flags.end());
+  }
+  auto make_parser = [&] {
+    return ArgParser(std::vector<std::string>(flags.begin(), flags.end()),
+                     std::vector<std::string>(options.begin(), options.end()));
+  };
+  ArgParser a = make_parser();
+  if (auto e = a.Parse(args)) return Usage(*e);
+  if (a.Has("help")) {
+    PrintUsage();
+    return kExitOk;
+  }
+
+  // --simulate: the built-in camera on a pty; its slave becomes --device.
+  std::unique_ptr<drivers::sim::SimDevice> simulated;
+  std::string driver_name = a.Get("driver").value_or("");
+  if (auto s = a.Get("simulate")) {
+    std::vector<std::string> extra;
+    if (*s == "pelco-d") {
+      auto dome = std::make_unique<drivers::sim::SimPelcoDDome>();
+      if (auto r = dome->Start(); !r) return Fail(r.error());
+      simulated = std::move(dome);
+      if (!a.Has("model")) extra = {"--model", "sim-dome"};
+    } else if (*s == "visca") {
+      auto cam = std::make_unique<drivers::sim::SimViscaCamera>();
+      if (auto r = cam->Start(); !r) return Fail(r.error());
+      simulated = std::move(cam);
+    } else {
+      return Usage("--simulate takes pelco-d or visca");
+    }
+    if (driver_name.empty()) driver_name = *s;
+    if (a.Has("device")) return Usage("--simulate provides the device; drop --device");
+    extra.push_back("--device");
+    extra.push_back(simulated->device_path());
+    extra.insert(extra.end(), args.begin(), args.end());
+    a = make_parser();
+    if (auto e = a.Parse(extra)) return Usage(*e);
+  }
+  const auto& pos = a.Positionals();
+  if (pos.empty()) return Usage("no command");
+  const std::string cmd = pos[0];
+  if (driver_name.empty()) return Usage("--driver NAME is required");
+  const PtzDriverMaker* maker = FindPtzDriverMaker(driver_name);
+  if (!maker) return Usage("unknown driver '" + driver_name + "'");
+  auto made = maker->make(a);
+  if (!made) return Fail(made.error());
+
+  drivers::SoftLimits limits;
+  auto range = [&](const char* lo, const char* hi, std::optional<drivers::AxisRange>* out) -> std::optional<std::string> {
+    if (!a.Has(lo) && !a.Has(hi)) return std::nullopt;
+    drivers::AxisRange r{-1e9, 1e9};
+    if (std::string(lo) == "zoom-min") r = {0.0, 1.0};
+    if (auto e = a.GetDouble(lo, &r.min)) return e;
+    if (auto e = a.GetDouble(hi, &r.max)) return e;
+    *out = r;
+    return std::nullopt;
+  };
+  if (auto e = range("pan-min", "pan-max", &limits.pan_deg)) return Usage(*e);
+  if (auto e = range("tilt-min", "tilt-max", &limits.tilt_deg)) return Usage(*e);
+  if (auto e = range("zoom-min", "zoom-max", &limits.zoom)) return Usage(*e);
+  long max_cont = 0;
+  if (auto e = a.GetInt("max-continuous-ms", &max_cont)) return Usage(*e);
+  limits.max_continuous_ms = static_cast<int>(max_cont);
+  if (auto v = drivers::ValidateSoftLimits(limits); !v) return Fail(v.error());
+  drivers::SoftLimitedPtz ptz(std::move(*made), limits);
+
+  double speed = 1.0;
+  if (auto e = a.GetDouble("speed", &speed)) return Usage(*e);
+  if (speed <= 0 || speed > 1) return Usage("--speed must be in (0, 1]");
+  long timeout_ms = 30000, duration_ms = 1000;
+  if (auto e = a.GetInt("timeout-ms", &timeout_ms)) return Usage(*e);
+  if (auto e = a.GetInt("duration-ms", &duration_ms)) return Usage(*e);
+  if (timeout_ms < 0 || duration_ms < 0) return Usage("times must be non-negative");
+  bool wait = !a.Has("no-wait");
+
+  std::vector<double> nums;
+  for (size_t i = 1; i < pos.size(); ++i) {
+    double v = 0;
+    if (!ParseNumber(pos[i], &v)) return Usage("'" + pos[i] + "' is not a number");
+    nums.push_back(v);
+  }
+  auto want = [&](size_t lo, size_t hi) { return nums.size() >= lo && nums.size() <= hi; };
+
+  if (auto r = ptz.Open(); !r) return Fail(r.error());
+  std::printf("driver %s\n", ptz.Name().c_str());
+  Result<void> result;
+  if (cmd == "status") {
+    if (!nums.empty()) return Usage("status takes no arguments");
+    auto c = ptz.Capabilities();
+    std::printf("capabilities pan_deg=[%.3f,%.3f] tilt_deg=[%.3f,%.3f] zoom_raw=[%.0f,%.0f] reports_position=%d "
+                "pan_step_deg=%.5f tilt_step_deg=%.5f\n",
+                c.pan_deg.min, c.pan_deg.max, c.tilt_deg.min, c.tilt_deg.max, c.zoom_raw.min, c.zoom_raw.max,
+                c.reports_position ? 1 : 0, c.pan_step_deg, c.tilt_step_deg);
+    auto p = ptz.Position();
+    if (!p) return Fail(p.error());
+    PrintPosition("position", *p);
+    return kExitOk;
+  } else if (cmd == "move-abs") {
+    if (!want(2, 3)) return Usage("move-abs PAN TILT [ZOOM]");
+    drivers::AbsoluteMove m;
+    m.pan_deg = nums[0];
+    m.tilt_deg = nums[1];
+    if (nums.size() == 3) m.zoom = nums[2];
+    if (a.Has("zoom-raw")) {
+      double raw = 0;
+      if (auto e = a.GetDouble("zoom-raw", &raw)) return Usage(*e);
+      m.zoom_raw = raw;
+    }
+    m.speed = speed;
+    result = ptz.MoveAbsolute(m);
+  } else if (cmd == "move-rel") {
+    if (!want(2, 3)) return Usage("move-rel DPAN DTILT [DZOOM]");
+    drivers::RelativeMove m;
+    m.pan_deg = nums[0];
+    m.tilt_deg = nums[1];
+    m.zoom = nums.size() == 3 ? nums[2] : 0.0;
+    m.speed = speed;
+    result = ptz.MoveRelative(m);
+  } else if (cmd == "move-cont") {
+    if (!want(2, 3)) return Usage("move-cont PAN_SPEED TILT_SPEED [ZOOM_SPEED]");
+    drivers::ContinuousMove m;
+    m.pan_speed = nums[0];
+    m.tilt_speed = nums[1];
+    m.zoom_speed = nums.size() == 3 ? nums[2] : 0.0;
+    result = ptz.MoveContinuous(m);
+    if (result) {
+      auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(duration_ms);
+      while (result && std::chrono::steady_clock::now() < until && ptz.continuous_active()) {
+        auto s = ptz.Service();
+        if (!s) result = std::unexpected(s.error());
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the service period
+      }
+      if (result && ptz.continuous_active()) result = ptz.Stop();
+    }
+  } else if (cmd == "stop") {
+    if (!nums.empty()) return Usage("stop takes no arguments");
+    result = ptz.Stop();
+  } else if (cmd == "home") {
+    if (!nums.empty()) return Usage("home takes no arguments");
+    result = ptz.Home();
+  } else {
+    return Usage("unknown command '" + cmd + "'");
+  }
+  if (!result) return Fail(result.error());
+  if (wait) {
+    if (auto w = ptz.WaitIdle(static_cast<int>(timeout_ms)); !w && w.error().code != Errc::kNotSupported) return Fail(w.error());
+  }
+  if (ptz.Capabilities().reports_position) {
+    auto p = ptz.Position();
+    if (!p) return Fail(p.error());
+    PrintPosition("position", *p);
+  }
+  return kExitOk;
+}
+
+RegisterCommand register_ptz("ptz", "PTZ bring-up: status, moves, stop, home (serial, IP, --simulate)", RunPtz);
+
+}  // namespace
+}  // namespace ptzcal::tools
