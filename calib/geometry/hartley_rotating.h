@@ -1,0 +1,62 @@
+// Hartley's linear self-calibration of a rotating camera with constant intrinsics ("Self-
+// calibration of stationary cameras", Section 6, eq 4): from N >= 2 homographies P_j from a
+// reference image (x_j ~ P_j x_0, P_j = K R_j K^-1) solve (K K^T) P_j^-T = P_j (K K^T) linearly
+// for the dual image of the absolute conic C = K K^T, then K is the upper-triangular Cholesky
+// factor of C with positive diagonal (K K^T = C, not K^T K).
+//
+// Conditioning (math notes): the equations are formed in coordinates x' = T x with T translating
+// the image centre to 0 and dividing by (width + height) / 2, and K = T^-1 K' is undone after.
+// Every input homography is re-scaled to det = +1 first, so callers may pass any scale.
+#pragma once
+
+#include <Eigen/Core>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "calib/core/camera_model.h"
+#include "calib/core/error.h"
+
+namespace ptzcal::calib {
+
+struct RotatingLinearOptions {
+  ImageSize image_size;  // required (> 0): conditioning, and the scale of the threshold below
+  // A view whose rotation angle (from the trace of its det-normalised homography) is below this
+  // contributes nothing; if every view is below it, the motion is degenerate (identical frames).
+  double min_rotation_deg = 0.01;
+  // sigma_5 / sigma_1 of the 9N x 6 system below this: the solution space is two-dimensional
+  // (all rotations about one axis, Section 11), kDegenerateMotion.
+  double min_rank_ratio = 1e-9;
+};
+
+struct RotatingCalibration {
+  Intrinsics intrinsics;
+  // ref_from_cam for every view in the rotation.h convention: [0] is the reference (identity),
+  // [j] belongs to h_from_ref[j - 1]. ref_from_cam_j = (K^-1 P_j K)^T, projected to the nearest
+  // rotation when noise makes it slightly non-orthogonal.
+  std::vector<Eigen::Matrix3d> ref_from_cam;
+  std::vector<std::string> unobservable;  // names from calib/geometry/unobservable.h
+  // Singular values s_1 >= ... >= s_6 of the conditioned 9N x 6 system:
+  double singular_value_ratio = 0.0;  // s_6 / s_5: near 0 = a well-defined null vector
+  double condition_number = 0.0;      // s_1 / s_5: how strongly noise is amplified
+  // RMS over views of ||K^-1 P_j K - R_j||_F, the departure from an exact conjugate rotation.
+  double rotation_residual = 0.0;
+};
+
+// h_from_ref[j]: x_{j+1} ~ H x_0 in pixels. Errors: kTooFewPoints (fewer than 2 homographies),
+// kInvalidArgument (image size), kNonFinite, kDegenerateInput (a singular homography),
+// kDegenerateMotion (no rotation, or all rotations about one axis), kNotPositiveDefinite (the
+// estimated C has no real Cholesky factor: gross noise or outliers).
+Result<RotatingCalibration> CalibrateRotatingLinear(std::span<const Eigen::Matrix3d> h_from_ref,
+                                                    const RotatingLinearOptions& options);
+
+// Upper-triangular K with positive diagonal and K K^T = c (c symmetric); K normalised to
+// K(2,2) = 1 is what Intrinsics::FromK reads. kNotPositiveDefinite unless c is positive definite
+// (c may be given with either sign: it is flipped to a positive trace first).
+Result<Eigen::Matrix3d> UpperCholesky(const Eigen::Matrix3d& c);
+
+// The rotation angle of a homography conjugate to a rotation, from the trace of its
+// det-normalised form: tr = 1 + 2 cos(theta). In degrees, clamped to [0, 180].
+double ConjugateRotationAngleDeg(const Eigen::Matrix3d& h);
+
+}  // namespace ptzcal::calib
