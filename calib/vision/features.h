@@ -1,0 +1,89 @@
+// Point features and matching for the image front end (issue 4, item 2): OpenCV's SIFT, ORB or
+// AKAZE, nearest-neighbour matching with Lowe's ratio test and a mutual (two-way) check -- the
+// role of the two-way correlation matching of Hartley, "Self-calibration of stationary cameras",
+// Section 9 -- and pyramidal Lucas-Kanade tracking with a forward-backward check for the small
+// motions between consecutive frames of a sequence.
+//
+// Every point this module returns is in the project's pixel convention (origin at the top-left
+// pixel corner, pixel centres at half-integers): OpenCV's keypoint coordinates (pixel centres at
+// integers) plus 0.5. Match rows are (u0, v0, u1, v1), the convention of calib/geometry.
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
+#include <opencv2/core/types.hpp>
+
+#include <optional>
+#include <string_view>
+#include <vector>
+
+#include "calib/core/error.h"
+
+namespace ptzcal::calib::vision {
+
+enum class DetectorType { kSift, kOrb, kAkaze };
+
+constexpr std::string_view ToString(DetectorType t) {
+  switch (t) {
+    case DetectorType::kSift: return "sift";
+    case DetectorType::kOrb: return "orb";
+    case DetectorType::kAkaze: return "akaze";
+  }
+  return "sift";
+}
+std::optional<DetectorType> ParseDetectorType(std::string_view name);  // sift, orb, akaze
+
+struct FeatureOptions {
+  DetectorType detector = DetectorType::kSift;
+  int max_features = 4000;  // strongest kept (SIFT, ORB; AKAZE by its response)
+  double akaze_threshold = 0.0005;
+};
+
+struct Features {
+  std::vector<cv::KeyPoint> keypoints;  // OpenCV convention, as detected
+  std::vector<Eigen::Vector2d> points;  // project convention: keypoint + (0.5, 0.5)
+  cv::Mat descriptors;                  // one row per keypoint (float for SIFT, binary otherwise)
+  DetectorType detector = DetectorType::kSift;
+};
+
+// Errors: kInvalidArgument for an empty image or one that is not CV_8UC1/CV_8UC3, or
+// max_features < 1. A textureless image is not an error here: it gives zero features, and the
+// pair that uses it reports why (robust_homography.h).
+Result<Features> DetectFeatures(const cv::Mat& image, const FeatureOptions& options);
+
+struct MatchOptions {
+  double ratio = 0.8;  // Lowe's ratio test: best distance < ratio * second best
+  bool mutual = true;  // keep a match only if each feature is the other's best
+};
+
+struct Match {
+  int index0 = 0;  // into the first Features
+  int index1 = 0;  // into the second
+  double distance = 0.0;
+};
+
+// Brute-force matching (L2 for SIFT, Hamming for ORB and AKAZE). Errors: kInvalidArgument when
+// the two feature sets come from different detectors or ratio is not in (0, 1]. Fewer than two
+// features on a side gives no matches, not an error.
+Result<std::vector<Match>> MatchFeatures(const Features& f0, const Features& f1,
+                                         const MatchOptions& options);
+
+// Rows (u0, v0, u1, v1) of the matches.
+std::vector<Eigen::Vector4d> MatchRows(const Features& f0, const Features& f1,
+                                       const std::vector<Match>& matches);
+
+struct KltOptions {
+  int max_corners = 2000;
+  double quality_level = 0.005;
+  double min_distance_px = 6.0;
+  int window_px = 21;
+  int pyramid_levels = 3;
+  double max_forward_backward_px = 0.5;  // a track is kept when it returns within this distance
+};
+
+// Corners of frame 0 (Shi-Tomasi) tracked into frame 1 and back. Rows (u0, v0, u1, v1).
+// Errors: kInvalidArgument for empty images, different sizes or types other than 8-bit.
+Result<std::vector<Eigen::Vector4d>> TrackKlt(const cv::Mat& image0, const cv::Mat& image1,
+                                              const KltOptions& options);
+
+}  // namespace ptzcal::calib::vision

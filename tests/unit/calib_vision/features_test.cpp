@@ -1,0 +1,168 @@
+#include "calib/vision/features.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+
+#include <set>
+
+#include "calib/vision/robust_homography.h"
+#include "tests/unit/calib_vision/test_scene.h"
+
+namespace ptzcal::calib::vision {
+namespace {
+
+using testing::DefaultSpec;
+using testing::Median;
+using testing::SharedRenderer;
+
+struct DetectorCase {
+  DetectorType type;
+  double max_median_px;  // localisation of the detector on clean frames
+};
+
+class VisionDetectorTest : public ::testing::TestWithParam<DetectorCase> {};
+
+// Each detector finds matches between two views that agree with the true homography. SIFT and
+// AKAZE localise to sub-pixel accuracy; ORB (FAST corners on an integer grid per pyramid level)
+// to about a pixel.
+TEST_P(VisionDetectorTest, MatchesAgreeWithTheTrueHomography) {
+  FrameSpec a = DefaultSpec();
+  FrameSpec b = a;
+  b.angles = {7.0, 3.0, 0.0};
+  auto fa = SharedRenderer().Render(a);
+  auto fb = SharedRenderer().Render(b);
+  ASSERT_TRUE(fa && fb);
+  FeatureOptions fo;
+  fo.detector = GetParam().type;
+  fo.max_features = 2000;
+  auto f0 = DetectFeatures(fa->grey, fo);
+  auto f1 = DetectFeatures(fb->grey, fo);
+  ASSERT_TRUE(f0 && f1);
+  EXPECT_GT(f0->points.size(), 500u);
+  ASSERT_EQ(f0->points.size(), f0->keypoints.size());
+  ASSERT_EQ(f0->descriptors.rows, static_cast<int>(f0->keypoints.size()));
+  auto m = MatchFeatures(*f0, *f1, {});
+  ASSERT_TRUE(m.has_value());
+  const auto rows = MatchRows(*f0, *f1, *m);
+  const Eigen::Matrix3d h = InfiniteHomography(fa->truth, fb->truth);
+  std::vector<double> good;
+  for (const auto& r : rows) {
+    const double e = TransferError(h, r);
+    if (e < 3.0) good.push_back(e);
+  }
+  EXPECT_GT(good.size(), 300u);
+  EXPECT_GT(static_cast<double>(good.size()), 0.85 * static_cast<double>(rows.size()));
+  EXPECT_LT(Median(good), GetParam().max_median_px);
+}
+
+INSTANTIATE_TEST_SUITE_P(Detectors, VisionDetectorTest,
+                         ::testing::Values(DetectorCase{DetectorType::kSift, 0.1},
+                                           DetectorCase{DetectorType::kOrb, 1.2},
+                                           DetectorCase{DetectorType::kAkaze, 0.15}),
+                         [](const auto& info) { return std::string(ToString(info.param.type)); });
+
+// The mutual check keeps only pairs that are each other's nearest neighbour: no feature appears
+// twice, and switching it off can only add matches.
+TEST(VisionMatchFeatures, MutualCheckGivesOneToOneMatches) {
+  FrameSpec a = DefaultSpec();
+  FrameSpec b = a;
+  b.angles = {-5.0, 2.0, 0.0};
+  auto fa = SharedRenderer().Render(a);
+  auto fb = SharedRenderer().Render(b);
+  ASSERT_TRUE(fa && fb);
+  FeatureOptions fo;
+  fo.max_features = 1500;
+  auto f0 = DetectFeatures(fa->grey, fo);
+  auto f1 = DetectFeatures(fb->grey, fo);
+  ASSERT_TRUE(f0 && f1);
+  MatchOptions mo;
+  auto mutual = MatchFeatures(*f0, *f1, mo);
+  mo.mutual = false;
+  auto one_way = MatchFeatures(*f0, *f1, mo);
+  ASSERT_TRUE(mutual && one_way);
+  std::set<int> seen0, seen1;
+  for (const Match& m : *mutual) {
+    EXPECT_TRUE(seen0.insert(m.index0).second);
+    EXPECT_TRUE(seen1.insert(m.index1).second);
+  }
+  EXPECT_GE(one_way->size(), mutual->size());
+  // A stricter ratio keeps a subset.
+  mo.mutual = true;
+  mo.ratio = 0.5;
+  auto strict = MatchFeatures(*f0, *f1, mo);
+  ASSERT_TRUE(strict.has_value());
+  EXPECT_LT(strict->size(), mutual->size());
+}
+
+TEST(VisionMatchFeatures, RejectsMixedDetectorsAndBadRatio) {
+  Features sift, orb;
+  sift.detector = DetectorType::kSift;
+  orb.detector = DetectorType::kOrb;
+  EXPECT_EQ(MatchFeatures(sift, orb, {}).error().code, Errc::kInvalidArgument);
+  MatchOptions mo;
+  mo.ratio = 1.5;
+  EXPECT_EQ(MatchFeatures(sift, sift, mo).error().code, Errc::kInvalidArgument);
+}
+
+TEST(VisionDetectFeatures, RejectsBadImages) {
+  EXPECT_EQ(DetectFeatures(cv::Mat(), {}).error().code, Errc::kInvalidArgument);
+  EXPECT_EQ(DetectFeatures(cv::Mat(10, 10, CV_32F), {}).error().code, Errc::kInvalidArgument);
+  FeatureOptions fo;
+  fo.max_features = 0;
+  EXPECT_EQ(DetectFeatures(cv::Mat(10, 10, CV_8U), fo).error().code, Errc::kInvalidArgument);
+}
+
+// Uniform grey frames have no features at all; the pair says so instead of crashing or
+// returning a homography.
+TEST(VisionRegisterPair, TexturelessFramesGiveAClearVerdict) {
+  const cv::Mat grey(480, 640, CV_8U, cv::Scalar(128));
+  for (DetectorType t : {DetectorType::kSift, DetectorType::kOrb, DetectorType::kAkaze}) {
+    FeatureOptions fo;
+    fo.detector = t;
+    auto f0 = DetectFeatures(grey, fo);
+    auto f1 = DetectFeatures(grey, fo);
+    ASSERT_TRUE(f0 && f1);
+    EXPECT_TRUE(f0->points.empty());
+    for (RobustMethod method : {RobustMethod::kLmeds, RobustMethod::kMagsac}) {
+      RobustHomographyOptions ro;
+      ro.method = method;
+      auto reg = RegisterPair(*f0, *f1, {}, ro);
+      ASSERT_TRUE(reg.has_value());
+      EXPECT_EQ(reg->homography.status, PairStatus::kNoFeatures);
+      EXPECT_FALSE(reg->homography.IsUsable());
+      EXPECT_NE(reg->homography.reason.find("features"), std::string::npos) << reg->homography.reason;
+    }
+  }
+}
+
+// KLT for small motions between consecutive frames: tracks obey the homography to a small
+// fraction of a pixel.
+TEST(VisionTrackKlt, SmallMotionTracksObeyTheHomography) {
+  FrameSpec a = DefaultSpec();
+  FrameSpec b = a;
+  b.angles = {0.6, -0.3, 0.0};
+  auto fa = SharedRenderer().Render(a);
+  auto fb = SharedRenderer().Render(b);
+  ASSERT_TRUE(fa && fb);
+  auto rows = TrackKlt(fa->grey, fb->grey, {});
+  ASSERT_TRUE(rows.has_value());
+  EXPECT_GT(rows->size(), 500u);
+  const Eigen::Matrix3d h = InfiniteHomography(fa->truth, fb->truth);
+  std::vector<double> e;
+  for (const auto& r : *rows) e.push_back(TransferError(h, r));
+  EXPECT_LT(Median(e), 0.1);
+  // The forward-backward check removes gross failures.
+  EXPECT_LT(*std::max_element(e.begin(), e.end()), 2.0);
+}
+
+TEST(VisionTrackKlt, RejectsMismatchedImagesAndHandlesBlankOnes) {
+  EXPECT_EQ(TrackKlt(cv::Mat(10, 10, CV_8U), cv::Mat(12, 10, CV_8U), {}).error().code, Errc::kInvalidArgument);
+  const cv::Mat grey(120, 160, CV_8U, cv::Scalar(90));
+  auto rows = TrackKlt(grey, grey, {});
+  ASSERT_TRUE(rows.has_value());
+  EXPECT_TRUE(rows->empty());
+}
+
+}  // namespace
+}  // namespace ptzcal::calib::vision
