@@ -1,0 +1,68 @@
+// The result file written by `ptzcal selfcal` (issue 2's output schema plus issue 3's
+// "schema_version", "stddev" and "termination"; docs/output-formats.md is the field-by-field
+// specification). Also the shape of the hidden truth written by `ptzcal synth`. Every angle is in
+// the calib/core/rotation.h convention. No paper section: this is the report of the Kim-Hong /
+// Hartley solvers.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "calib/core/camera_model.h"
+#include "calib/core/distortion.h"
+#include "calib/core/error.h"
+#include "calib/core/rotation.h"
+#include "calib/io/export.h"
+
+namespace ptzcal::calib::io {
+
+inline constexpr int kResultsSchemaVersion = 1;
+
+// The names allowed in "unobservable", in this order when written.
+inline constexpr std::string_view kUnobservableNames[] = {
+    "focal", "fx", "fy", "skew", "principal_point", "distortion", "rotation"};
+bool IsUnobservableName(std::string_view name);
+
+struct FrameResult {
+  std::string id;
+  Intrinsics intrinsics;
+  PanTiltRoll angles;
+  // f_k / f_reference (fx), always written: with "focal" unobservable it is the only focal
+  // information left (Kim-Hong Section 2.2).
+  double focal_ratio = 1.0;
+  std::optional<IntrinsicsStddev> stddev;
+  // This frame's distortion, when a method estimated one per zoom setting; frames without one use
+  // ProblemResult::distortion.
+  std::optional<Distortion> distortion;
+};
+
+struct ProblemResult {
+  std::string id;
+  bool ok = false;
+  std::string error;   // status "error" only
+  std::string method;  // the method that produced the numbers (auto resolves to one)
+  double rms_px = 0.0;
+  std::vector<FrameResult> frames;
+  std::vector<std::string> unobservable;
+  std::optional<Distortion> distortion;    // written when a method estimated one for all frames
+  std::optional<std::string> termination;  // the solver's reason, nonlinear methods only
+  std::vector<std::string> warnings;       // e.g. angle priors outvoted by the images
+};
+
+struct ResultsFile {
+  int schema_version = kResultsSchemaVersion;
+  std::vector<ProblemResult> results;
+};
+
+// JSON text. Parameters listed as unobservable are written as null (fx and fy for "focal";
+// cx and cy for "principal_point"; pan/tilt/roll for "rotation"), never as a number that looks
+// like a calibration.
+std::string ResultsToJson(const ResultsFile& file);
+
+// Reads a results (or truth) file back; Errc::kParse naming the field on malformed input.
+// Nulls come back as 0 with the name listed in `unobservable`.
+Result<ResultsFile> ParseResults(std::string_view json_text);
+
+}  // namespace ptzcal::calib::io

@@ -1,0 +1,89 @@
+// The `ptzcal selfcal` pipeline: from one parsed matches problem (calib/io/matches_file.h) to one
+// result (calib/io/results_file.h). Per frame, a DLT homography from the reference frame
+// (Hartley Section 5.1-5.2: every match of a frame, carried back to the reference through the
+// frames already placed, so a frame paired several times gets one estimate), then the chosen
+// closed form:
+//   pan-tilt-closed-form   Kim-Hong Section 2.3 eqs 11-15 (square pixels, principal point at the
+//                          image centre, varying focal length; centred coordinates)
+//   varying-focal-linear   Kim-Hong Section 2.1 eqs 5-10, the "previous" method (conditioned)
+//   rotating-linear        Hartley Section 6 eq 4, constant K from >= 2 homographies
+//   two-view-zero-skew     Hartley Section 11 eq 8, exactly two frames
+//   two-view-square-pixels Hartley Section 11, the quadratic, exactly two frames
+// and, when the refinement libraries are built, the nonlinear methods of issue 3:
+//   pan-tilt-refined       Kim-Hong Section 3 (LM on the matches, shared f0)
+//   rotating-bundle        Hartley Section 8 generalised (calib/bundle/rotating_bundle.h)
+// The solvers themselves live in calib/geometry, calib/pantilt and calib/bundle; this module only
+// arranges their inputs, combines their per-pair answers and reports them in the project's
+// conventions (calib/core/rotation.h angles, pixel intrinsics). docs/cli.md describes `auto`.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "calib/core/distortion.h"
+#include "calib/core/error.h"
+#include "calib/io/matches_file.h"
+#include "calib/io/results_file.h"
+
+namespace ptzcal::calib::selfcal {
+
+enum class Method {
+  kAuto,
+  kPanTiltClosedForm,
+  kVaryingFocalLinear,
+  kRotatingLinear,
+  kTwoViewZeroSkew,
+  kTwoViewSquarePixels,
+  kPanTiltRefined,
+  kRotatingBundle,
+};
+
+// The names used on the command line and in "method" of the result.
+std::string_view ToString(Method m);
+std::optional<Method> ParseMethod(std::string_view name);
+// Every method this build can run (the nonlinear ones only when their libraries were built).
+std::vector<Method> AvailableMethods();
+bool IsAvailable(Method m);
+
+enum class Loss { kNone, kHuber, kCauchy };
+
+// Parameters held fixed in the nonlinear methods (`--fix`). The closed forms assume their own
+// constraints whatever is asked here (docs/cli.md lists which apply to which method).
+struct FixedParams {
+  bool focal = false;            // fx and fy at the closed-form start
+  bool skew = true;              // 0 (the default: the PTZ model has none)
+  bool principal_point = false;  // at the closed-form start (the image centre for Kim-Hong)
+  bool distortion = false;       // at the identity of the chosen model
+  bool rotation = false;         // at the hardware angles (needs pan_deg/tilt_deg on every frame)
+};
+
+struct Options {
+  Method method = Method::kAuto;
+  // Nonlinear methods only: the distortion model estimated (rotating-bundle) and the angle priors.
+  DistortionModel distortion = DistortionModel::kNone;
+  std::optional<double> prior_sigma_deg;
+  FixedParams fixed;
+  Loss loss = Loss::kNone;
+  double loss_scale_px = 1.0;
+};
+
+// Parses the `--fix` list: comma-separated names from focal, skew, principal-point, distortion,
+// rotation (and "none" to free everything including skew). kInvalidArgument naming the bad name.
+Result<FixedParams> ParseFixList(std::string_view list);
+// "none", "huber:S" or "cauchy:S" with S > 0 in px (S defaults to 1).
+Result<std::pair<Loss, double>> ParseLoss(std::string_view text);
+
+// Solves one problem. Never fails as a whole: a problem the method cannot solve comes back with
+// ok = false and the reason in `error` (the other problems of a file are solved regardless).
+io::ProblemResult SolveProblem(const io::MatchProblem& problem, const Options& options);
+io::ResultsFile SolveAll(const io::MatchesFile& file, const Options& options);
+
+// The RMS, in px, over every point of every pair and both directions, of the distance between a
+// point and its match transferred by the homography the result implies,
+// H_k_from_0 = K_k R_k^T K_0^-1 (distortion, if any, removed from the points first).
+// kInvalidArgument when the frames of `result` do not match the problem's.
+Result<double> ResultTransferRms(const io::MatchProblem& problem, const io::ProblemResult& result);
+
+}  // namespace ptzcal::calib::selfcal

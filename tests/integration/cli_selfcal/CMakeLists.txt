@@ -1,0 +1,9 @@
+# Runs the built `ptzcal` binary (selfcal and synth) and checks exit codes, stdout and files.
+ptzcal_add_test(cli_selfcal_test
+  SRCS cli_selfcal_test.cpp
+  DEPS ptzcal_calib_io ptzcal_test_support nlohmann_json::nlohmann_json opencv_core
+  LABELS integration)
+if(TARGET ptzcal)
+  add_dependencies(cli_selfcal_test ptzcal)
+endif()
+target_compile_definitions(cli_selfcal_test PRIVATE PTZCAL_EXE="$<TARGET_FILE:ptzcal>")

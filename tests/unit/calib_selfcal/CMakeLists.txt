@@ -1,0 +1,3 @@
+ptzcal_add_test(calib_selfcal_test
+  SRCS selfcal_test.cpp
+  DEPS ptzcal_calib_selfcal ptzcal_test_support nlohmann_json::nlohmann_json)

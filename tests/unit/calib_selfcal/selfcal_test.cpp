@@ -1,0 +1,406 @@
+#include "calib/selfcal/selfcal.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "calib/core/rotation.h"
+#include "calib/selfcal/synthetic_problem.h"
+#include "tests/support/eigen_matchers.h"
+
+namespace ptzcal::calib::selfcal {
+namespace {
+
+using ::testing::Contains;
+using ::testing::HasSubstr;
+using ::testing::Not;
+using ptzcal::testing::EigenNear;
+
+SyntheticProblem Make(const SyntheticProblemOptions& o) {
+  auto p = MakeSyntheticProblem(o);
+  if (!p) {
+    ADD_FAILURE() << p.error().ToString();
+    return {};
+  }
+  return *p;
+}
+
+io::ProblemResult Solve(const io::MatchProblem& p, Method m) {
+  Options o;
+  o.method = m;
+  return SolveProblem(p, o);
+}
+
+// Every parameter the result observes equals the truth: intrinsics to `rel` relative (absolute
+// `rel` x f for those whose true value is zero), orientations to `rel` (rad, matrix entries).
+void ExpectRecovers(const io::ProblemResult& r, const io::ProblemResult& truth, double rel) {
+  ASSERT_TRUE(r.ok) << r.error;
+  ASSERT_EQ(r.frames.size(), truth.frames.size());
+  for (size_t k = 0; k < r.frames.size(); ++k) {
+    SCOPED_TRACE("frame " + truth.frames[k].id + " method " + r.method);
+    const Intrinsics& a = r.frames[k].intrinsics;
+    const Intrinsics& t = truth.frames[k].intrinsics;
+    const double f = t.fx;
+    EXPECT_NEAR(a.fx, t.fx, rel * f);
+    EXPECT_NEAR(a.fy, t.fy, rel * f);
+    EXPECT_NEAR(a.skew, t.skew, rel * f);
+    EXPECT_NEAR(a.cx, t.cx, rel * f);
+    EXPECT_NEAR(a.cy, t.cy, rel * f);
+    EXPECT_NEAR(r.frames[k].focal_ratio, truth.frames[k].focal_ratio, rel);
+    EXPECT_THAT(OrientationFromPanTiltRollDeg(r.frames[k].angles),
+                EigenNear(OrientationFromPanTiltRollDeg(truth.frames[k].angles), rel));
+  }
+  EXPECT_LT(r.rms_px, 1e-6);
+  EXPECT_TRUE(r.unobservable.empty());
+}
+
+SyntheticProblemOptions NoiseFree() {
+  SyntheticProblemOptions o;
+  o.noise_px = 0.0;
+  return o;
+}
+
+// Kim-Hong's model: square pixels, principal point at the centre, eq 11 composition, varying zoom.
+class KimHongMethodsTest : public ::testing::TestWithParam<Method> {};
+
+TEST_P(KimHongMethodsTest, NoiseFreeRecoversTruth) {
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    SyntheticProblemOptions o = NoiseFree();
+    o.seed = seed;
+    o.composition = Composition::kKimHong;
+    o.num_frames = 2 + static_cast<int>(seed % 3);
+    o.focal_px = 300.0 + 350.0 * static_cast<double>(seed);
+    o.max_angle_deg = 2.0 + 3.0 * static_cast<double>(seed % 4);
+    const SyntheticProblem s = Make(o);
+    ExpectRecovers(Solve(s.problem, GetParam()), s.truth, 1e-9);
+  }
+}
+
+std::vector<Method> KimHongMethods() {
+  return {Method::kPanTiltClosedForm, Method::kVaryingFocalLinear, Method::kAuto};
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, KimHongMethodsTest, ::testing::ValuesIn(KimHongMethods()),
+                         [](const auto& info) {
+                           std::string n(ToString(info.param));
+                           std::erase(n, '-');
+                           return n;
+                         });
+
+TEST(SelfcalTest, PanTiltRefinedRecoversAPhysicalHeadExactly) {
+  if (!IsAvailable(Method::kPanTiltRefined)) GTEST_SKIP() << "pan-tilt-refined not built";
+  // The refinement models the physical head; the closed form it starts from (eq 11) does not, so
+  // only the refinement can be exact here, at angles where the two compositions differ clearly.
+  for (uint64_t seed = 1; seed <= 4; ++seed) {
+    SyntheticProblemOptions o = NoiseFree();
+    o.seed = seed;
+    o.composition = Composition::kPhysical;
+    o.max_angle_deg = 8.0;
+    o.focal_px = 500.0 + 250.0 * static_cast<double>(seed);
+    const SyntheticProblem s = Make(o);
+    const io::ProblemResult cf = Solve(s.problem, Method::kPanTiltClosedForm);
+    ASSERT_TRUE(cf.ok) << cf.error;
+    EXPECT_GT(cf.rms_px, 1e-3);  // the closed form's model error is visible
+    ExpectRecovers(Solve(s.problem, Method::kPanTiltRefined), s.truth, 1e-9);
+  }
+}
+
+TEST(SelfcalTest, RotatingLinearRecoversAGeneralConstantK) {
+  for (uint64_t seed = 1; seed <= 6; ++seed) {
+    SyntheticProblemOptions o = NoiseFree();
+    o.seed = seed;
+    o.zoom_step = 0.0;
+    o.num_frames = 3 + static_cast<int>(seed % 3);
+    o.max_angle_deg = 10.0;
+    o.principal_offset_px = {30.0, -20.0};
+    o.skew = 3.0;
+    o.aspect = 1.04;
+    const SyntheticProblem s = Make(o);
+    ExpectRecovers(Solve(s.problem, Method::kRotatingLinear), s.truth, 1e-9);
+  }
+}
+
+TEST(SelfcalTest, TwoViewMethodsRecoverTheirModel) {
+  SyntheticProblemOptions o = NoiseFree();
+  o.zoom_step = 0.0;
+  o.num_frames = 2;
+  o.principal_offset_px = {25.0, 15.0};
+  o.angles = {{6.0, 4.0, 0.0}};
+  o.aspect = 1.05;  // zero skew, fx != fy
+  const SyntheticProblem zero_skew = Make(o);
+  ExpectRecovers(Solve(zero_skew.problem, Method::kTwoViewZeroSkew), zero_skew.truth, 1e-9);
+  o.aspect = 1.0;
+  const SyntheticProblem square = Make(o);
+  ExpectRecovers(Solve(square.problem, Method::kTwoViewSquarePixels), square.truth, 1e-9);
+}
+
+TEST(SelfcalTest, BundleRecoversPhysicalHeadExactly) {
+  if (!IsAvailable(Method::kRotatingBundle)) GTEST_SKIP() << "rotating-bundle not built";
+  // The physical composition is not Kim-Hong's: the closed form is only a start here, and the
+  // bundle must reach the truth (issue 3: 1e-8 relative).
+  SyntheticProblemOptions o = NoiseFree();
+  o.composition = Composition::kPhysical;
+  o.max_angle_deg = 20.0;
+  o.points_per_view = 60;
+  const SyntheticProblem s = Make(o);
+  const io::ProblemResult r = Solve(s.problem, Method::kRotatingBundle);
+  ExpectRecovers(r, s.truth, 1e-8);
+  EXPECT_EQ(r.method, "rotating-bundle");
+  EXPECT_TRUE(r.termination.has_value());
+}
+
+TEST(SelfcalTest, RefinementsReportStddevAndTermination) {
+  SyntheticProblemOptions o;
+  o.noise_px = 0.5;
+  o.seed = 11;
+  o.max_angle_deg = 8.0;
+  const SyntheticProblem s = Make(o);
+  for (Method m : {Method::kPanTiltRefined, Method::kRotatingBundle}) {
+    if (!IsAvailable(m)) continue;
+    SCOPED_TRACE(std::string(ToString(m)));
+    const io::ProblemResult r = Solve(s.problem, m);
+    ASSERT_TRUE(r.ok) << r.error;
+    EXPECT_EQ(r.method, ToString(m));
+    ASSERT_TRUE(r.termination.has_value());
+    ASSERT_TRUE(r.frames[0].stddev.has_value());
+    ASSERT_TRUE(r.frames[0].stddev->fx.has_value());
+    // A real standard deviation: positive, and far below f at 0.5 px.
+    EXPECT_GT(*r.frames[0].stddev->fx, 0.0);
+    EXPECT_LT(*r.frames[0].stddev->fx, 100.0);
+    // The truth lies within 5 reported standard deviations.
+    EXPECT_NEAR(r.frames[0].intrinsics.fx, 1000.0, 5.0 * *r.frames[0].stddev->fx);
+  }
+}
+
+TEST(SelfcalTest, BundlePriorsOutvotedByTheImagesAreReported) {
+  if (!IsAvailable(Method::kRotatingBundle)) GTEST_SKIP() << "rotating-bundle not built";
+  SyntheticProblemOptions o;
+  o.noise_px = 0.3;
+  o.seed = 5;
+  o.max_angle_deg = 8.0;
+  SyntheticProblem s = Make(o);
+  Options opts;
+  opts.method = Method::kRotatingBundle;
+  opts.prior_sigma_deg = 0.1;
+  const io::ProblemResult agree = SolveProblem(s.problem, opts);
+  ASSERT_TRUE(agree.ok) << agree.error;
+  EXPECT_THAT(agree.warnings, Not(Contains(HasSubstr("outvoted"))));
+  *s.problem.frames[2].pan_deg += 15.0;  // an encoder gone wrong on one frame
+  const io::ProblemResult r = SolveProblem(s.problem, opts);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_THAT(r.warnings, Contains(HasSubstr("outvoted")));
+  // Frames without angles still work with priors asked for.
+  for (io::MatchFrame& f : s.problem.frames) f.pan_deg = f.tilt_deg = std::nullopt;
+  EXPECT_TRUE(SolveProblem(s.problem, opts).ok);
+}
+
+TEST(SelfcalTest, FramePairedSeveralTimesGetsOneEstimateAndChainedFramesWork) {
+  SyntheticProblemOptions o = NoiseFree();
+  o.composition = Composition::kKimHong;
+  o.num_frames = 3;
+  o.angles = {{3.0, 2.0, 0.0}, {5.0, -1.0, 0.0}};
+  SyntheticProblem s = Make(o);
+  io::MatchProblem& p = s.problem;
+  // Split f0-f1 into two pairs, one of them written the other way round; replace f0-f2 by f1-f2.
+  std::vector<Eigen::Vector4d> a = p.pairs[0].points, first(a.begin(), a.begin() + a.size() / 2),
+                               second;
+  for (size_t i = a.size() / 2; i < a.size(); ++i) second.emplace_back(a[i][2], a[i][3], a[i][0], a[i][1]);
+  // f1-f2 rows from the truth's homographies: carry f0-f2 points into f1.
+  const auto h_from_ref = [&](int k) {
+    const io::FrameResult& f = s.truth.frames[k];
+    return Eigen::Matrix3d(f.intrinsics.K() * OrientationFromPanTiltRollDeg(f.angles).transpose() *
+                           s.truth.frames[0].intrinsics.K().inverse());
+  };
+  const Eigen::Matrix3d h1 = h_from_ref(1);
+  std::vector<Eigen::Vector4d> f1_f2;
+  for (const Eigen::Vector4d& x : p.pairs[1].points) {
+    const Eigen::Vector2d x1 = (h1 * Eigen::Vector3d(x[0], x[1], 1.0)).hnormalized();
+    f1_f2.emplace_back(x1.x(), x1.y(), x[2], x[3]);
+  }
+  p.pairs = {{"f0", "f1", first}, {"f1", "f0", second}, {"f1", "f2", f1_f2}};
+  const io::ProblemResult r = Solve(p, Method::kPanTiltClosedForm);
+  ExpectRecovers(r, s.truth, 1e-9);
+  EXPECT_EQ(r.frames.size(), 3u);
+}
+
+TEST(SelfcalTest, IdenticalFramesGiveTheRatioWithFocalUnobservable) {
+  for (double zoom : {0.0, 0.1}) {
+    for (double noise : {0.0, 0.5}) {
+      SCOPED_TRACE("zoom step " + std::to_string(zoom) + " noise " + std::to_string(noise));
+      SyntheticProblemOptions o;
+      o.num_frames = 2;
+      o.angles = {{0.0, 0.0, 0.0}};
+      o.zoom_step = zoom;
+      o.noise_px = noise;
+      o.seed = 7;
+      const SyntheticProblem s = Make(o);
+      std::vector<Method> methods = {Method::kPanTiltClosedForm, Method::kAuto};
+      if (IsAvailable(Method::kRotatingBundle)) methods.push_back(Method::kRotatingBundle);
+      for (Method m : methods) {
+        SCOPED_TRACE(std::string(ToString(m)));
+        const io::ProblemResult r = Solve(s.problem, m);
+        ASSERT_TRUE(r.ok) << r.error;
+        EXPECT_THAT(r.unobservable, Contains("focal"));
+        ASSERT_EQ(r.frames.size(), 2u);
+        // Noise-free to machine precision; at 0.5 px on ~100 points the ratio is good to ~1e-3.
+        EXPECT_NEAR(r.frames[1].focal_ratio, 1.0 + zoom, noise == 0.0 ? 1e-9 : 2e-3);
+        const auto j = nlohmann::json::parse(io::ResultsToJson({io::kResultsSchemaVersion, {r}}));
+        EXPECT_TRUE(j["results"][0]["frames"][1]["fx"].is_null());
+        EXPECT_TRUE(std::isfinite(r.rms_px));
+      }
+    }
+  }
+}
+
+TEST(SelfcalTest, IdenticalFramesAreAnErrorForMethodsThatNeedRotation) {
+  SyntheticProblemOptions o = NoiseFree();
+  o.num_frames = 2;
+  o.angles = {{0.0, 0.0, 0.0}};
+  o.zoom_step = 0.0;
+  const SyntheticProblem s = Make(o);
+  for (Method m : {Method::kTwoViewZeroSkew, Method::kTwoViewSquarePixels}) {
+    const io::ProblemResult r = Solve(s.problem, m);
+    EXPECT_FALSE(r.ok);
+    EXPECT_THAT(r.error, HasSubstr("degenerate motion"));
+  }
+}
+
+TEST(SelfcalTest, RotationAboutXAloneLeavesFxUnobservableForTwoViewZeroSkew) {
+  SyntheticProblemOptions o = NoiseFree();
+  o.num_frames = 2;
+  o.zoom_step = 0.0;
+  o.angles = {{0.0, 8.0, 0.0}};  // tilt only: a rotation about the camera x axis
+  const SyntheticProblem s = Make(o);
+  const io::ProblemResult r = Solve(s.problem, Method::kTwoViewZeroSkew);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_THAT(r.unobservable, Contains("fx"));
+  EXPECT_THAT(r.unobservable, Not(Contains("fy")));
+  EXPECT_NEAR(r.frames[0].intrinsics.fy, 1000.0, 1e-6);
+  const auto j = nlohmann::json::parse(io::ResultsToJson({io::kResultsSchemaVersion, {r}}));
+  EXPECT_TRUE(j["results"][0]["frames"][0]["fx"].is_null());
+  EXPECT_FALSE(j["results"][0]["frames"][0]["fy"].is_null());
+}
+
+TEST(SelfcalTest, ThreePointsIsAnErrorAndOtherProblemsAreStillSolved) {
+  SyntheticProblemOptions o = NoiseFree();
+  o.composition = Composition::kKimHong;
+  SyntheticProblem good = Make(o);
+  SyntheticProblem bad = Make(o);
+  bad.problem.id = "three";
+  bad.problem.frames.resize(2);
+  bad.problem.pairs.resize(1);
+  bad.problem.pairs[0].points.resize(3);
+  io::MatchesFile file;
+  file.problems = {bad.problem, good.problem};
+  for (Method m : {Method::kAuto, Method::kPanTiltClosedForm, Method::kTwoViewZeroSkew}) {
+    Options opts;
+    opts.method = m;
+    const io::ResultsFile results = SolveAll(file, opts);
+    ASSERT_EQ(results.results.size(), 2u);
+    EXPECT_FALSE(results.results[0].ok);
+    EXPECT_EQ(results.results[0].id, "three");
+    EXPECT_THAT(results.results[0].error, HasSubstr("too few points"));
+    EXPECT_THAT(results.results[0].error, HasSubstr("\"f1\""));
+    if (m != Method::kTwoViewZeroSkew) {
+      ExpectRecovers(results.results[1], good.truth, 1e-9);
+    } else {
+      EXPECT_FALSE(results.results[1].ok);  // 3 frames: the two-view methods refuse
+      EXPECT_THAT(results.results[1].error, HasSubstr("exactly 2 frames"));
+    }
+  }
+}
+
+TEST(SelfcalTest, RotatingLinearNeedsThreeFrames) {
+  SyntheticProblemOptions o = NoiseFree();
+  o.num_frames = 2;
+  const io::ProblemResult r = Solve(Make(o).problem, Method::kRotatingLinear);
+  EXPECT_FALSE(r.ok);
+  EXPECT_THAT(r.error, HasSubstr("3 frames"));
+}
+
+TEST(SelfcalTest, TransferRmsIsTheRmsDistanceInBothDirections) {
+  // Two identical cameras without rotation: the implied homography is the identity, so moving one
+  // match by (3, 4) px gives errors of 5 px one way and 5 px back, and nothing elsewhere.
+  io::MatchProblem p;
+  p.id = "rms";
+  p.image_size = {640, 480};
+  p.frames = {{"a", {}, {}}, {"b", {}, {}}};
+  std::vector<Eigen::Vector4d> pts;
+  for (int i = 0; i < 16; ++i) pts.emplace_back(10.0 * i, 7.0 * i + 3.0, 10.0 * i, 7.0 * i + 3.0);
+  pts[5] += Eigen::Vector4d(0, 0, 3, 4);
+  p.pairs = {{"a", "b", pts}};
+  io::ProblemResult r;
+  r.ok = true;
+  for (const char* id : {"a", "b"}) r.frames.push_back({id, {800, 800, 0, 320, 240}, {}, 1.0, {}, {}});
+  auto rms = ResultTransferRms(p, r);
+  ASSERT_TRUE(rms.has_value());
+  EXPECT_NEAR(*rms, std::sqrt(2.0 * 25.0 / 32.0), 1e-12);
+  r.frames.pop_back();
+  EXPECT_FALSE(ResultTransferRms(p, r).has_value());
+}
+
+TEST(SelfcalTest, HardwareAnglesThatDisagreeAreReported) {
+  SyntheticProblemOptions o = NoiseFree();
+  o.composition = Composition::kKimHong;
+  SyntheticProblem s = Make(o);
+  const io::ProblemResult clean = Solve(s.problem, Method::kPanTiltClosedForm);
+  EXPECT_TRUE(clean.warnings.empty());
+  *s.problem.frames[1].pan_deg += 10.0;
+  const io::ProblemResult r = Solve(s.problem, Method::kPanTiltClosedForm);
+  ASSERT_TRUE(r.ok);
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_THAT(r.warnings[0], HasSubstr("frame \"f1\": hardware pan_deg"));
+}
+
+TEST(SelfcalTest, NoisyAutoIsUnbiasedWithinItsSpread) {
+  // 0.5 px noise, 12 seeds: the mean reference focal length lies within 4 standard errors of the
+  // truth (a bias test that a wrong centring, direction or combination of f0 would fail by far).
+  const int kRuns = 12;
+  std::vector<double> f0;
+  for (int seed = 1; seed <= kRuns; ++seed) {
+    SyntheticProblemOptions o;
+    o.seed = static_cast<uint64_t>(seed);
+    o.noise_px = 0.5;
+    o.max_angle_deg = 8.0;
+    const SyntheticProblem s = Make(o);
+    const io::ProblemResult r = Solve(s.problem, Method::kAuto);
+    ASSERT_TRUE(r.ok) << r.error;
+    f0.push_back(r.frames[0].intrinsics.fx);
+    EXPECT_GT(r.rms_px, 0.3);  // the noise shows in the residual
+    EXPECT_LT(r.rms_px, 2.0);
+  }
+  double mean = 0.0, var = 0.0;
+  for (double f : f0) mean += f / kRuns;
+  for (double f : f0) var += (f - mean) * (f - mean) / (kRuns - 1);
+  const double se = std::sqrt(var / kRuns);
+  EXPECT_LT(std::abs(mean - 1000.0), 4.0 * se + 1e-9) << "mean " << mean << " se " << se;
+  EXPECT_LT(std::sqrt(var), 50.0);  // a working estimator, not a random number
+}
+
+TEST(SelfcalTest, ParsesMethodsFixListsAndLosses) {
+  for (Method m : AvailableMethods()) EXPECT_EQ(ParseMethod(ToString(m)), m);
+  EXPECT_FALSE(ParseMethod("pan-tilt").has_value());
+  auto f = ParseFixList("skew,principal-point");
+  ASSERT_TRUE(f.has_value());
+  EXPECT_TRUE(f->skew);
+  EXPECT_TRUE(f->principal_point);
+  EXPECT_FALSE(f->focal);
+  auto none = ParseFixList("none");
+  ASSERT_TRUE(none.has_value());
+  EXPECT_FALSE(none->skew);
+  auto bad = ParseFixList("skew,zoom");
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_THAT(bad.error().message, HasSubstr("'zoom'"));
+  auto h = ParseLoss("huber:2.5");
+  ASSERT_TRUE(h.has_value());
+  EXPECT_EQ(h->first, Loss::kHuber);
+  EXPECT_EQ(h->second, 2.5);
+  EXPECT_FALSE(ParseLoss("huber:-1").has_value());
+  EXPECT_FALSE(ParseLoss("huber:abc").has_value());
+  EXPECT_FALSE(ParseLoss("l1").has_value());
+}
+
+}  // namespace
+}  // namespace ptzcal::calib::selfcal
