@@ -15,6 +15,14 @@ option(PTZCAL_BUILD_BENCH "Build the benchmarks and accuracy harnesses" ON)
 option(PTZCAL_WERROR "Treat compiler warnings as errors (CI)" OFF)
 option(PTZCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
+if(PTZCAL_SANITIZE)
+  # Debian's libceres.a carries Eigen code compiled without ASan, which takes plain malloc() as
+  # 16-byte aligned; Eigen compiled with ASan does not and uses its own aligned allocator. An Eigen
+  # object allocated on one side and freed on the other is then reported as a heap overflow. Make
+  # every translation unit agree with the library.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
 include(PtzcalHelpers)

@@ -90,7 +90,9 @@ function(ptzcal_add_test name)
     set(ARG_LABELS unit)
   endif()
   include(GoogleTest)
+  # Test names are "<binary>.<Suite>.<Case>", so `ctest -R calib_geometry_test` selects a binary.
   gtest_discover_tests(${name}
+    TEST_PREFIX "${name}."
     DISCOVERY_TIMEOUT 60
     PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}")
 endfunction()

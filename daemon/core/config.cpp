@@ -1,0 +1,294 @@
+#include "daemon/core/config.h"
+
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace ptzcal::daemon {
+namespace {
+
+class Reader {
+ public:
+  explicit Reader(std::string origin) : origin_(std::move(origin)) {}
+
+  void Fail(const std::string& key, const std::string& what) {
+    errors_ << origin_ << ": " << key << ": " << what << "\n";
+    failed_ = true;
+  }
+  bool failed() const { return failed_; }
+  std::string errors() const {
+    std::string s = errors_.str();
+    if (!s.empty() && s.back() == '\n') s.pop_back();
+    return s;
+  }
+
+  static std::string TypeName(const toml::node& n) {
+    switch (n.type()) {
+      case toml::node_type::string: return "string";
+      case toml::node_type::integer: return "integer";
+      case toml::node_type::floating_point: return "number";
+      case toml::node_type::boolean: return "boolean";
+      case toml::node_type::array: return "array";
+      case toml::node_type::table: return "table";
+      default: return "date/time";
+    }
+  }
+
+  // Every key of a table must be known.
+  void CheckKeys(const toml::table& t, const std::string& section, const std::set<std::string>& known) {
+    for (const auto& [k, v] : t) {
+      if (!known.count(std::string(k.str())))
+        Fail(section + "." + std::string(k.str()), "unknown key");
+    }
+  }
+
+  void Number(const toml::table& t, const std::string& section, const char* key, double* out,
+              double min, double max) {
+    const toml::node* n = t.get(key);
+    if (!n) return;
+    const std::string name = section + "." + key;
+    double v;
+    if (auto i = n->value_exact<int64_t>()) v = static_cast<double>(*i);
+    else if (auto d = n->value_exact<double>()) v = *d;
+    else return Fail(name, "expected a number, got " + TypeName(*n));
+    if (!std::isfinite(v)) return Fail(name, "must be finite");
+    if (v < min || v > max) {
+      std::ostringstream os;
+      os << "must be in [" << min << ", " << max << "], got " << v;
+      return Fail(name, os.str());
+    }
+    *out = v;
+  }
+
+  void Integer(const toml::table& t, const std::string& section, const char* key, int* out,
+               int64_t min, int64_t max) {
+    const toml::node* n = t.get(key);
+    if (!n) return;
+    const std::string name = section + "." + key;
+    auto i = n->value_exact<int64_t>();
+    if (!i) return Fail(name, "expected an integer, got " + TypeName(*n));
+    if (*i < min || *i > max)
+      return Fail(name, "must be in [" + std::to_string(min) + ", " + std::to_string(max) +
+                            "], got " + std::to_string(*i));
+    *out = static_cast<int>(*i);
+  }
+
+  void Unsigned(const toml::table& t, const std::string& section, const char* key, unsigned* out) {
+    int v = static_cast<int>(*out);
+    Integer(t, section, key, &v, 0, 2147483647);
+    *out = static_cast<unsigned>(v);
+  }
+
+  void Bool(const toml::table& t, const std::string& section, const char* key, bool* out) {
+    const toml::node* n = t.get(key);
+    if (!n) return;
+    auto b = n->value_exact<bool>();
+    if (!b) return Fail(section + "." + key, "expected true or false, got " + TypeName(*n));
+    *out = *b;
+  }
+
+  void String(const toml::table& t, const std::string& section, const char* key, std::string* out,
+              std::initializer_list<const char*> choices = {}) {
+    const toml::node* n = t.get(key);
+    if (!n) return;
+    const std::string name = section + "." + key;
+    auto s = n->value_exact<std::string>();
+    if (!s) return Fail(name, "expected a string, got " + TypeName(*n));
+    if (choices.size() > 0) {
+      bool ok = false;
+      std::string list;
+      for (const char* c : choices) {
+        ok = ok || *s == c;
+        list += (list.empty() ? "" : ", ") + std::string(c);
+      }
+      if (!ok) return Fail(name, "'" + *s + "' is not one of " + list);
+    }
+    *out = *s;
+  }
+
+  void NumberArray(const toml::table& t, const std::string& section, const char* key,
+                   std::vector<double>* out, double min, double max, size_t max_len) {
+    const toml::node* n = t.get(key);
+    if (!n) return;
+    const std::string name = section + "." + key;
+    const toml::array* a = n->as_array();
+    if (!a) return Fail(name, "expected an array of numbers, got " + TypeName(*n));
+    if (a->size() > max_len) return Fail(name, "at most " + std::to_string(max_len) + " entries");
+    std::vector<double> v;
+    for (size_t i = 0; i < a->size(); ++i) {
+      const toml::node& e = *a->get(i);
+      double d;
+      if (auto x = e.value_exact<int64_t>()) d = static_cast<double>(*x);
+      else if (auto y = e.value_exact<double>()) d = *y;
+      else return Fail(name + "[" + std::to_string(i) + "]", "expected a number, got " + TypeName(e));
+      if (!std::isfinite(d) || d < min || d > max) {
+        std::ostringstream os;
+        os << "must be in [" << min << ", " << max << "], got " << d;
+        return Fail(name + "[" + std::to_string(i) + "]", os.str());
+      }
+      v.push_back(d);
+    }
+    *out = std::move(v);
+  }
+
+  const toml::table* Section(const toml::table& root, const char* name) {
+    const toml::node* n = root.get(name);
+    if (!n) return nullptr;
+    if (!n->is_table()) {
+      Fail(name, "expected a table ([" + std::string(name) + "]), got " + TypeName(*n));
+      return nullptr;
+    }
+    return n->as_table();
+  }
+
+ private:
+  std::string origin_;
+  std::ostringstream errors_;
+  bool failed_ = false;
+};
+
+}  // namespace
+
+std::expected<Config, std::string> ParseConfig(const std::string& toml_text, const std::string& origin) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, origin);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << origin << ":" << e.source().begin.line << ":" << e.source().begin.column << ": "
+       << e.description();
+    return std::unexpected(os.str());
+  }
+
+  Config c;
+  Reader r(origin);
+  r.CheckKeys(root, "", {"daemon", "ptz", "frames", "limits", "recalibration", "monitor", "mock"});
+
+  if (const toml::table* t = r.Section(root, "daemon")) {
+    r.CheckKeys(*t, "daemon", {"socket", "state_directory", "log_levels", "max_clients", "max_line_bytes"});
+    r.String(*t, "daemon", "socket", &c.daemon.socket_path);
+    r.String(*t, "daemon", "state_directory", &c.daemon.state_directory);
+    r.String(*t, "daemon", "log_levels", &c.daemon.log_levels);
+    r.Integer(*t, "daemon", "max_clients", &c.daemon.max_clients, 1, 1024);
+    r.Integer(*t, "daemon", "max_line_bytes", &c.daemon.max_line_bytes, 1024, 16 << 20);
+    if (c.daemon.socket_path.empty()) r.Fail("daemon.socket", "must not be empty");
+    if (c.daemon.socket_path.size() >= 108) r.Fail("daemon.socket", "longer than a Unix socket path may be (107)");
+    if (c.daemon.state_directory.empty()) r.Fail("daemon.state_directory", "must not be empty");
+  }
+  if (const toml::table* t = r.Section(root, "ptz")) {
+    r.String(*t, "ptz", "driver", &c.ptz.driver,
+             {"mock", "pelco-d", "visca", "visca-ip", "uvc", "cia402"});
+    for (const auto& [k, v] : *t) {
+      const std::string key(k.str());
+      if (key == "driver") continue;
+      if (auto s = v.value_exact<std::string>()) c.ptz.options[key] = *s;
+      else if (auto i = v.value_exact<int64_t>()) c.ptz.options[key] = std::to_string(*i);
+      else if (auto b = v.value_exact<bool>()) c.ptz.options[key] = *b ? "true" : "false";
+      else if (auto d = v.value_exact<double>()) {
+        std::ostringstream os;
+        os << *d;
+        c.ptz.options[key] = os.str();
+      } else {
+        r.Fail("ptz." + key, "expected a string, number or boolean, got " + Reader::TypeName(v));
+      }
+    }
+    if (c.ptz.driver != "mock" && c.ptz.driver != "visca-ip" && c.ptz.driver != "cia402" &&
+        !c.ptz.options.count("device") && !c.ptz.options.count("simulate"))
+      r.Fail("ptz.device", "required for driver '" + c.ptz.driver + "'");
+    if (c.ptz.driver == "visca-ip" && !c.ptz.options.count("host"))
+      r.Fail("ptz.host", "required for driver 'visca-ip'");
+  }
+  if (const toml::table* t = r.Section(root, "frames")) {
+    r.CheckKeys(*t, "frames", {"source", "device", "format", "width", "height", "grab_timeout_ms"});
+    r.String(*t, "frames", "source", &c.frames.source, {"mock", "v4l2"});
+    r.String(*t, "frames", "device", &c.frames.device);
+    r.String(*t, "frames", "format", &c.frames.format);
+    r.Integer(*t, "frames", "width", &c.frames.width, 16, 16384);
+    r.Integer(*t, "frames", "height", &c.frames.height, 16, 16384);
+    r.Integer(*t, "frames", "grab_timeout_ms", &c.frames.grab_timeout_ms, 10, 60000);
+    if (c.frames.source == "v4l2" && c.frames.device.empty())
+      r.Fail("frames.device", "required for source 'v4l2'");
+  }
+  if (const toml::table* t = r.Section(root, "limits")) {
+    r.CheckKeys(*t, "limits", {"pan_min_deg", "pan_max_deg", "tilt_min_deg", "tilt_max_deg",
+                               "zoom_min", "zoom_max", "max_continuous_ms"});
+    r.Number(*t, "limits", "pan_min_deg", &c.limits.pan_min_deg, -360, 360);
+    r.Number(*t, "limits", "pan_max_deg", &c.limits.pan_max_deg, -360, 360);
+    r.Number(*t, "limits", "tilt_min_deg", &c.limits.tilt_min_deg, -180, 180);
+    r.Number(*t, "limits", "tilt_max_deg", &c.limits.tilt_max_deg, -180, 180);
+    r.Number(*t, "limits", "zoom_min", &c.limits.zoom_min, 0, 1);
+    r.Number(*t, "limits", "zoom_max", &c.limits.zoom_max, 0, 1);
+    r.Integer(*t, "limits", "max_continuous_ms", &c.limits.max_continuous_ms, 100, 3600000);
+  }
+  if (c.limits.pan_min_deg >= c.limits.pan_max_deg) r.Fail("limits.pan_min_deg", "must be below limits.pan_max_deg");
+  if (c.limits.tilt_min_deg >= c.limits.tilt_max_deg) r.Fail("limits.tilt_min_deg", "must be below limits.tilt_max_deg");
+  if (c.limits.zoom_min > c.limits.zoom_max) r.Fail("limits.zoom_min", "must not exceed limits.zoom_max");
+
+  if (const toml::table* t = r.Section(root, "recalibration")) {
+    r.CheckKeys(*t, "recalibration", {"zoom_settings", "poses_per_zoom", "overlap", "distortion",
+                                      "prior_sigma_deg", "max_rms_px", "max_focal_change",
+                                      "settle_timeout_ms"});
+    r.NumberArray(*t, "recalibration", "zoom_settings", &c.recalibration.zoom_settings, 0, 1, 32);
+    r.Integer(*t, "recalibration", "poses_per_zoom", &c.recalibration.poses_per_zoom, 2, 64);
+    r.Number(*t, "recalibration", "overlap", &c.recalibration.overlap, 0.1, 0.9);
+    r.String(*t, "recalibration", "distortion", &c.recalibration.distortion,
+             {"none", "poly", "analytic", "piecewise"});
+    r.Number(*t, "recalibration", "prior_sigma_deg", &c.recalibration.prior_sigma_deg, 1e-6, 90);
+    r.Number(*t, "recalibration", "max_rms_px", &c.recalibration.max_rms_px, 0.01, 100);
+    r.Number(*t, "recalibration", "max_focal_change", &c.recalibration.max_focal_change, 0.001, 10);
+    r.Integer(*t, "recalibration", "settle_timeout_ms", &c.recalibration.settle_timeout_ms, 100, 600000);
+    if (c.recalibration.zoom_settings.empty())
+      r.Fail("recalibration.zoom_settings", "needs at least one zoom setting");
+  }
+  for (size_t i = 0; i < c.recalibration.zoom_settings.size(); ++i) {
+    const double z = c.recalibration.zoom_settings[i];
+    if (z < c.limits.zoom_min || z > c.limits.zoom_max)
+      r.Fail("recalibration.zoom_settings[" + std::to_string(i) + "]", "outside [limits.zoom_min, limits.zoom_max]");
+  }
+  if (const toml::table* t = r.Section(root, "monitor")) {
+    r.CheckKeys(*t, "monitor", {"enabled", "drift_threshold_px", "action", "min_interval_s"});
+    r.Bool(*t, "monitor", "enabled", &c.monitor.enabled);
+    r.Number(*t, "monitor", "drift_threshold_px", &c.monitor.drift_threshold_px, 0.01, 1000);
+    r.String(*t, "monitor", "action", &c.monitor.action, {"warn", "recalibrate"});
+    r.Integer(*t, "monitor", "min_interval_s", &c.monitor.min_interval_s, 0, 86400 * 365);
+  }
+  if (const toml::table* t = r.Section(root, "mock")) {
+    r.CheckKeys(*t, "mock", {"width", "height", "focal_wide_px", "focal_tele_px", "cx", "cy",
+                             "distortion", "distortion_coeffs", "pan_encoder_scale",
+                             "tilt_encoder_scale", "max_speed_dps", "zoom_raw_max", "noise_sigma", "seed",
+                             "panorama_width"});
+    r.Integer(*t, "mock", "width", &c.mock.width, 16, 8192);
+    r.Integer(*t, "mock", "height", &c.mock.height, 16, 8192);
+    r.Number(*t, "mock", "focal_wide_px", &c.mock.focal_wide_px, 10, 1e6);
+    r.Number(*t, "mock", "focal_tele_px", &c.mock.focal_tele_px, 10, 1e6);
+    r.Number(*t, "mock", "cx", &c.mock.cx, 0, 8192);
+    r.Number(*t, "mock", "cy", &c.mock.cy, 0, 8192);
+    r.String(*t, "mock", "distortion", &c.mock.distortion, {"none", "poly", "analytic", "piecewise"});
+    r.NumberArray(*t, "mock", "distortion_coeffs", &c.mock.distortion_coeffs, -10, 10, 3);
+    r.Number(*t, "mock", "pan_encoder_scale", &c.mock.pan_encoder_scale, 0.5, 2);
+    r.Number(*t, "mock", "tilt_encoder_scale", &c.mock.tilt_encoder_scale, 0.5, 2);
+    r.Number(*t, "mock", "max_speed_dps", &c.mock.max_speed_dps, 0.1, 10000);
+    r.Number(*t, "mock", "zoom_raw_max", &c.mock.zoom_raw_max, 1, 1e9);
+    r.Number(*t, "mock", "noise_sigma", &c.mock.noise_sigma, 0, 100);
+    r.Unsigned(*t, "mock", "seed", &c.mock.seed);
+    r.Integer(*t, "mock", "panorama_width", &c.mock.panorama_width, 256, 16384);
+    if (c.mock.focal_tele_px < c.mock.focal_wide_px)
+      r.Fail("mock.focal_tele_px", "must not be below mock.focal_wide_px");
+  }
+  if (r.failed()) return std::unexpected(r.errors());
+  return c;
+}
+
+std::expected<Config, std::string> LoadConfig(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return std::unexpected(path + ": cannot open");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return std::unexpected(path + ": read error");
+  return ParseConfig(ss.str(), path);
+}
+
+}  // namespace ptzcal::daemon

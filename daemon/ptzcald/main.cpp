@@ -1,0 +1,105 @@
+// ptzcald: the PTZ calibration daemon. Owns the PTZ head and the camera, serves the protocol of
+// docs/protocol.md on a Unix socket, recalibrates on demand and when the monitor sees drift.
+// Runs in the foreground (systemd Type=notify); docs/config.md describes its configuration.
+#include <unistd.h>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "daemon/core/config.h"
+#include "daemon/core/log.h"
+#include "daemon/ptzcald/calibration_store.h"
+#include "daemon/ptzcald/frame_solver.h"
+#include "daemon/ptzcald/hardware.h"
+#include "daemon/ptzcald/server.h"
+
+namespace {
+
+PTZCAL_LOG_CATEGORY(kLog, "Main");
+
+constexpr const char* kRelease = "0.1.0";
+
+void Usage() {
+  std::fprintf(stderr,
+               "usage: ptzcald [--config FILE] [--socket PATH] [--state-dir DIR] [--log-levels SPEC]\n"
+               "               [--check-config] [--version]\n"
+               "  --config FILE      TOML configuration (default: none, the mock camera)\n"
+               "  --socket PATH      override [daemon] socket\n"
+               "  --state-dir DIR    override [daemon] state_directory\n"
+               "  --log-levels SPEC  e.g. 'Server:debug,*:info' (also PTZCAL_LOG_LEVELS)\n"
+               "  --check-config     validate the configuration and exit\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace ptzcal::daemon;
+  std::vector<std::string> args(argv + 1, argv + argc);
+  std::string config_path, socket_path, state_dir, log_levels;
+  bool check_only = false;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&](std::string* out) {
+      if (i + 1 >= args.size()) {
+        std::fprintf(stderr, "ptzcald: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      *out = args[++i];
+    };
+    if (a == "--config") value(&config_path);
+    else if (a == "--socket") value(&socket_path);
+    else if (a == "--state-dir") value(&state_dir);
+    else if (a == "--log-levels") value(&log_levels);
+    else if (a == "--check-config") check_only = true;
+    else if (a == "--foreground") continue;  // always in the foreground
+    else if (a == "--version") {
+      std::printf("ptzcald %s (protocol %d.%d)\n", kRelease, kProtoMajor, kProtoMinor);
+      return 0;
+    } else if (a == "--help" || a == "-h") {
+      Usage();
+      return 0;
+    } else {
+      std::fprintf(stderr, "ptzcald: unknown argument '%s'\n", a.c_str());
+      Usage();
+      return 2;
+    }
+  }
+  // Severity words on a terminal, "<N>" prefixes for journald.
+  SetLogPriorityPrefix(!isatty(STDERR_FILENO));
+
+  auto config = config_path.empty() ? ParseConfig("", "(defaults)") : LoadConfig(config_path);
+  if (!config) {
+    std::fprintf(stderr, "ptzcald: %s\n", config.error().c_str());
+    return 2;
+  }
+  if (!socket_path.empty()) config->daemon.socket_path = socket_path;
+  if (!state_dir.empty()) config->daemon.state_directory = state_dir;
+  if (!log_levels.empty()) config->daemon.log_levels = log_levels;
+  std::string err;
+  if (!ApplyLogLevels(config->daemon.log_levels, &err)) {
+    std::fprintf(stderr, "ptzcald: daemon.log_levels: %s\n", err.c_str());
+    return 2;
+  }
+  if (check_only) {
+    std::printf("configuration ok\n");
+    return 0;
+  }
+
+  auto store = CalibrationStore::Open(config->daemon.state_directory);
+  if (!store) {
+    PTZCAL_LOG(kLog, kError) << store.error();
+    return 1;
+  }
+  auto hw = MakeHardware(*config);
+  if (!hw) {
+    PTZCAL_LOG(kLog, kError) << hw.error();
+    return 1;
+  }
+  ServerOptions options;
+  options.config = *config;
+  options.config_path = config_path;
+  options.release = kRelease;
+  Server server(std::move(options), std::move(hw->worker), std::move(*store), MakeFrameSolver());
+  return server.Run();
+}

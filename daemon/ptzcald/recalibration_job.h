@@ -1,0 +1,85 @@
+// A recalibration job (issue 7, "Recalibration job"): plan poses around the current one, move,
+// wait until the head reports idle, grab frames, run the front end and the solvers, validate the
+// result against its residual, its standard deviations and the previous calibration, and hand it
+// to the event loop to commit; the head always returns to where it was. It runs on its own thread
+// (the long computation must not stall the event loop) and reaches the hardware only through the
+// device thread.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <expected>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "daemon/core/calibration_record.h"
+#include "daemon/core/config.h"
+#include "daemon/ptzcald/device_worker.h"
+
+namespace ptzcal::daemon {
+
+struct CalibrationFrame {
+  cv::Mat grey;
+  double pan_deg = 0.0;   // as the head reports them
+  double tilt_deg = 0.0;
+  double zoom = 0.0;
+  double zoom_raw = 0.0;
+};
+
+struct ZoomSolveInput {
+  double zoom = 0.0;
+  double zoom_raw = 0.0;
+  calib::ImageSize image_size;
+  std::vector<CalibrationFrame> frames;  // frames[0] is the reference
+  std::optional<ZoomCalibration> previous;
+};
+
+// Progress inside a solve: stage name, step, total.
+using SolveProgress = std::function<void(const std::string& stage, int step, int total)>;
+
+// The vision front end and the solvers, from frames to one zoom setting's calibration. Must return
+// promptly (with an error) once `cancel` becomes true.
+using SolveFn = std::function<std::expected<ZoomCalibration, std::string>(
+    const ZoomSolveInput& input, const RecalibrationSection& plan, const std::atomic<bool>& cancel,
+    const SolveProgress& progress)>;
+
+struct PlannedPose {
+  double pan_deg = 0.0;
+  double tilt_deg = 0.0;
+};
+
+// Poses for one zoom setting: the current pose first, then a ring around it whose offsets give
+// the configured overlap for a camera of focal `focal_px` (a 3x3 grid for 9 poses; panning first,
+// as Hartley advises), shifted as a whole to stay inside the soft limits.
+std::vector<PlannedPose> PlanPoses(double pan_deg, double tilt_deg, double focal_px, calib::ImageSize size,
+                                   const RecalibrationSection& plan, const LimitsSection& limits);
+
+struct JobRequest {
+  int64_t id = 0;
+  std::vector<double> zoom_settings;  // normalised
+  Config config;
+  std::optional<CalibrationRecord> previous;
+};
+
+struct JobOutcome {
+  enum class State { kDone, kFailed, kCancelled } state = State::kFailed;
+  std::string error;
+  std::vector<ZoomCalibration> zooms;  // on kDone
+  calib::ImageSize image_size;
+};
+
+std::string_view ToString(JobOutcome::State s);
+
+// Emits PROGRESS bodies ({"job", "stage", "step", "total", ...}); called from the job thread.
+using EmitFn = std::function<void(nlohmann::json progress)>;
+
+// Runs the job to completion on the calling thread.
+JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, const SolveFn& solve,
+                            const std::atomic<bool>& cancel, const EmitFn& emit);
+
+}  // namespace ptzcal::daemon

@@ -1,0 +1,34 @@
+# Integration tests that run the real ptzcald and ptzctl binaries.
+add_library(ptzcal_daemon_fixture STATIC daemon_fixture.cpp)
+target_include_directories(ptzcal_daemon_fixture PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(ptzcal_daemon_fixture PRIVATE PTZCAL_BINARY_DIR="${PROJECT_BINARY_DIR}")
+target_link_libraries(ptzcal_daemon_fixture PUBLIC nlohmann_json::nlohmann_json)
+ptzcal_target_options(ptzcal_daemon_fixture)
+
+ptzcal_add_test(daemon_protocol_test
+  SRCS daemon_protocol_test.cpp
+  DEPS ptzcal_daemon_fixture
+  TIMEOUT 120)
+add_dependencies(daemon_protocol_test ptzcald ptzctl)
+
+ptzcal_add_test(daemon_monitor_test
+  SRCS daemon_monitor_test.cpp
+  DEPS ptzcal_daemon_fixture ptzcal_daemon_core
+  TIMEOUT 120)
+add_dependencies(daemon_monitor_test ptzcald)
+
+# Whole recalibrations on the mock: tens of seconds, so not under the sanitizers (label slow).
+ptzcal_add_test(daemon_recalibration_test
+  SRCS daemon_recalibration_test.cpp
+  DEPS ptzcal_daemon_fixture
+  LABELS slow
+  TIMEOUT 900)
+add_dependencies(daemon_recalibration_test ptzcald)
+
+# The SIGKILL series (issue 7): minutes, so its own label, run by .ci/run.
+ptzcal_add_test(daemon_fault_test
+  SRCS daemon_fault_test.cpp
+  DEPS ptzcal_daemon_fixture
+  LABELS fault
+  TIMEOUT 1800)
+add_dependencies(daemon_fault_test ptzcald)
