@@ -1,6 +1,8 @@
 // ptzcald: the PTZ calibration daemon. Owns the PTZ head and the camera, serves the protocol of
 // docs/protocol.md on a Unix socket, recalibrates on demand and when the monitor sees drift.
 // Runs in the foreground (systemd Type=notify); docs/config.md describes its configuration.
+#include <pthread.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -65,6 +67,16 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // SIGTERM, SIGINT and SIGHUP are read from a signalfd by the event loop, so they must be blocked
+  // in every thread: block them before any thread exists (the simulated cameras and the device
+  // thread inherit the mask).
+  sigset_t mask;
+  sigemptyset(&mask);
+  sigaddset(&mask, SIGTERM);
+  sigaddset(&mask, SIGINT);
+  sigaddset(&mask, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &mask, nullptr);
+
   // Severity words on a terminal, "<N>" prefixes for journald.
   SetLogPriorityPrefix(!isatty(STDERR_FILENO));
 

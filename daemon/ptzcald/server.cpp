@@ -440,31 +440,35 @@ void Server::PollMoveWaiters() {
   const int64_t now = NowMs();
   for (MoveWaiter& w : move_waiters_) {
     if (w.query_pending) continue;
+    if (now > w.deadline_ms) {
+      Send(w.client, EncodeError(w.id, ProtoErrc::kDevice, "the head did not settle in time"));
+      w.client = -1;
+      continue;
+    }
     w.query_pending = true;
     const int client = w.client;
+    // The driver's own idle test (completions, status polling), in short slices so that other
+    // requests interleave on the device thread.
     worker_->Post([this, client](Devices& d) {
-      auto p = d.ptz->Position();
-      Post([this, client, p] {
+      auto idle = d.ptz->WaitIdle(50);
+      std::optional<drivers::Result<drivers::PtzPosition>> p;
+      if (idle) p = d.ptz->Position();
+      Post([this, client, idle, p] {
         auto it = std::find_if(move_waiters_.begin(), move_waiters_.end(),
                                [client](const MoveWaiter& m) { return m.client == client; });
         if (it == move_waiters_.end()) return;
         it->query_pending = false;
-        if (!p) {
-          Send(client, EncodeError(it->id, FromDriver(p.error().code), p.error().ToString()));
-          move_waiters_.erase(it);
-          return;
+        if (!idle && idle.error().code == drivers::Errc::kTimeout) return;  // still moving
+        const drivers::Error* err = !idle ? &idle.error() : (p && !*p) ? &p->error() : nullptr;
+        if (err) {
+          Send(client, EncodeError(it->id, FromDriver(err->code), err->ToString()));
+        } else {
+          last_position_ = **p;
+          Send(client, EncodeReply(it->id, "move", {{"position", PositionJson(**p)}, {"settled", true}}));
         }
-        last_position_ = *p;
-        if (!p->moving) {
-          Send(client, EncodeReply(it->id, "move", {{"position", PositionJson(*p)}, {"settled", true}}));
-          move_waiters_.erase(it);
-        }
+        move_waiters_.erase(it);
       });
     });
-    if (now > w.deadline_ms) {
-      Send(w.client, EncodeError(w.id, ProtoErrc::kDevice, "the head did not settle in time"));
-      w.client = -1;
-    }
   }
   std::erase_if(move_waiters_, [](const MoveWaiter& w) { return w.client < 0; });
 }
@@ -498,19 +502,26 @@ void Server::PollMonitor() {
   monitor_watch_->query_pending = true;
   const int grab_ms = options_.config.frames.grab_timeout_ms;
   worker_->Post([this, grab_ms](Devices& d) {
-    auto p = d.ptz->Position();
+    auto idle = d.ptz->WaitIdle(50);
+    const bool settled = idle.has_value();
+    const bool still_moving = !idle && idle.error().code == drivers::Errc::kTimeout;
+    std::optional<drivers::Result<drivers::PtzPosition>> pos;
     std::optional<drivers::Frame> after;
-    if (p && !p->moving && d.frames) {
-      if (auto f = d.frames->Grab(grab_ms)) after = std::move(*f);
+    if (settled) {
+      pos = d.ptz->Position();
+      if (*pos && d.frames) {
+        if (auto f = d.frames->Grab(grab_ms)) after = std::move(*f);
+      }
     }
-    Post([this, p, after = std::move(after)] {
+    Post([this, settled, still_moving, pos, after = std::move(after)] {
       if (!monitor_watch_) return;
       monitor_watch_->query_pending = false;
-      if (!p) {
+      if (still_moving) return;  // not settled yet: poll again
+      if (!settled || !pos || !*pos) {
         monitor_watch_.reset();
         return;
       }
-      if (p->moving) return;  // not settled yet: poll again
+      const drivers::PtzPosition* p = &**pos;
       MonitorWatch w = std::move(*monitor_watch_);
       monitor_watch_.reset();
       auto cal = CalibrationAt(p->zoom_raw);

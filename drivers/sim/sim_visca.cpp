@@ -293,6 +293,8 @@ SimViscaCamera::~SimViscaCamera() { Shutdown(); }
 int32_t SimViscaCamera::pan_counts() const { std::lock_guard l(mutex_); return core_.pan_counts(); }
 int32_t SimViscaCamera::tilt_counts() const { std::lock_guard l(mutex_); return core_.tilt_counts(); }
 uint16_t SimViscaCamera::zoom_raw() const { std::lock_guard l(mutex_); return core_.zoom_raw(); }
+double SimViscaCamera::pan_deg() const { std::lock_guard l(mutex_); return core_.pan_deg(); }
+double SimViscaCamera::tilt_deg() const { std::lock_guard l(mutex_); return core_.tilt_deg(); }
 int SimViscaCamera::max_busy_sockets() const { std::lock_guard l(mutex_); return core_.max_busy_sockets(); }
 std::vector<Packet> SimViscaCamera::commands() const { std::lock_guard l(mutex_); return core_.commands(); }
 void SimViscaCamera::SetPose(int32_t pan, int32_t tilt, uint16_t zoom) { std::lock_guard l(mutex_); core_.SetPose(pan, tilt, zoom); }

@@ -58,6 +58,9 @@ class ViscaCameraCore {
   int32_t pan_counts() const { return static_cast<int32_t>(std::lround(pan_.position())); }
   int32_t tilt_counts() const { return static_cast<int32_t>(std::lround(tilt_.position())); }
   uint16_t zoom_raw() const { return static_cast<uint16_t>(std::lround(zoom_.position())); }
+  // The true (unquantised) pose in the project's degrees, through the model's table.
+  double pan_deg() const { return options_.model.pan_sign * pan_.position() / options_.model.pan_counts_per_deg; }
+  double tilt_deg() const { return options_.model.tilt_sign * tilt_.position() / options_.model.tilt_counts_per_deg; }
   void SetPose(int32_t pan, int32_t tilt, uint16_t zoom);
   int busy_sockets() const;
   int max_busy_sockets() const { return max_busy_; }

@@ -191,7 +191,7 @@ Result<int> ViscaDriver::Command(const Packet& packet, const std::string& what) 
   if (auto r = Ready(); !r) return std::unexpected(r.error());
   if (auto r = MakeRoom(In(options_.completion_timeout_ms)); !r) return std::unexpected(r.error());
   int id = next_id_++;
-  pending_.push_back({id, 0, what});
+  pending_.push_back({id, 0, what, SteadyClock::now()});
   auto forget = [&] {
     pending_.erase(std::remove_if(pending_.begin(), pending_.end(), [&](const Pending& p) { return p.id == id; }),
                    pending_.end());
@@ -470,16 +470,29 @@ Result<PtzPosition> ViscaDriver::Position() {
 Result<void> ViscaDriver::WaitIdle(int timeout_ms) {
   if (timeout_ms < 0) return MakeError(Errc::kInvalidArgument, "negative timeout");
   if (auto r = Ready(); !r) return r;
-  auto deadline = In(timeout_ms);
+  const auto caller_deadline = In(timeout_ms);
   while (!pending_.empty()) {
+    // Wait no longer than the caller allows, nor past the point where the oldest command's
+    // completion counts as lost.
+    auto oldest = pending_.front().sent;
+    for (const Pending& p : pending_) oldest = std::min(oldest, p.sent);
+    const auto deadline = std::min(caller_deadline, oldest + std::chrono::milliseconds(options_.completion_timeout_ms));
     auto r = ReceiveOne(deadline);
     if (!r) {
       if (r.error().code == Errc::kTimeout) {
-        // The camera lost track of (or never sends) these completions: forget them and resync
-        // (IF_Clear on the next call) rather than let a stale socket entry swallow a later one.
         std::string what = pending_[0].what;
-        pending_.clear();
-        need_init_ = true;
+        // A caller may wait in short slices (the daemon does, so that other requests interleave):
+        // a command still within completion_timeout_ms of being sent is only not done yet. Past
+        // that, the camera lost track of (or never sends) the completion: forget it and resync
+        // (IF_Clear on the next call) rather than let a stale socket entry swallow a later one.
+        const auto now = SteadyClock::now();
+        const bool stale = std::any_of(pending_.begin(), pending_.end(), [&](const Pending& p) {
+          return now - p.sent >= std::chrono::milliseconds(options_.completion_timeout_ms);
+        });
+        if (stale) {
+          pending_.clear();
+          need_init_ = true;
+        }
         return MakeError(Errc::kTimeout, Name() + ": " + what + " not completed within " + std::to_string(timeout_ms) + " ms");
       }
       return std::unexpected(r.error());
@@ -492,6 +505,7 @@ Result<void> ViscaDriver::WaitIdle(int timeout_ms) {
     return std::unexpected(e);
   }
   if (!continuous_) return {};
+  const auto deadline = caller_deadline;
   // A drive completes when accepted; the head still moves. Observe it until two readings agree.
   std::optional<PtzPosition> last;
   for (;;) {

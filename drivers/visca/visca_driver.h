@@ -69,6 +69,7 @@ class ViscaDriver final : public PtzDriver {
     int id = 0;
     int socket = 0;  // 0 until ACKed
     std::string what;
+    SteadyClock::time_point sent;  // completion_timeout_ms counts from here
   };
 
   Result<void> Ready();

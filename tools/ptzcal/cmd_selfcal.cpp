@@ -1,5 +1,6 @@
 // `ptzcal selfcal`: self-calibration of rotating cameras from a matches file (docs/cli.md,
 // docs/matches-format.md, docs/output-formats.md).
+#include <algorithm>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -10,6 +11,7 @@
 #include "calib/io/results_file.h"
 #include "calib/selfcal/selfcal.h"
 #include "tools/ptzcal/command.h"
+#include "tools/ptzcal/selfcal_images.h"
 
 namespace ptzcal::tools {
 namespace {
@@ -50,6 +52,10 @@ int Usage(const std::string& msg) {
 }
 
 int Run(std::span<const std::string> args) {
+  // `ptzcal selfcal IMAGE... [--angles FILE]`: self-calibration from images (selfcal_images.cpp).
+  const bool has_matches = std::ranges::any_of(
+      args, [](const std::string& a) { return a == "--matches" || a.starts_with("--matches="); });
+  if (!has_matches && !(args.size() == 1 && (args[0] == "--help" || args[0] == "-h"))) return RunSelfcalImages(args);
   ArgParser ap({"help"}, {"matches", "method", "output", "format", "problem", "frame", "distortion",
                           "prior-sigma-deg", "fix", "loss"});
   if (auto err = ap.Parse(args)) return Usage(*err + " (see ptzcal selfcal --help)");

@@ -206,10 +206,17 @@ TEST_P(ViscaD70Test, MissingCompletionTimesOutLateCompletionSucceeds) {
   sim_->SetFaults(f);
   ASSERT_TRUE(driver_->MoveAbsolute(Abs(5.0, 0.0)));
   auto t0 = SteadyClock::now();
+  // A short wait (a caller polling in slices) times out without forgetting the command.
   auto r = driver_->WaitIdle(300);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, Errc::kTimeout);
   EXPECT_LT(SteadyClock::now() - t0, std::chrono::milliseconds(1000));
+  // Past completion_timeout_ms (3 s in this fixture) from sending, the completion counts as lost:
+  // the wait ends there, not at the caller's longer deadline.
+  r = driver_->WaitIdle(10000);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, Errc::kTimeout);
+  EXPECT_LT(SteadyClock::now() - t0, std::chrono::milliseconds(4500));
   // The driver forgets the lost command and resynchronises (address set + IF_Clear) before the
   // next one, which then completes even when its completion comes late.
   f = {};

@@ -1,0 +1,439 @@
+#include "calib/imagecal/image_selfcal.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <time.h>
+
+#include "calib/core/rotation.h"
+#include "calib/pantilt/pan_tilt_closed_form.h"
+
+namespace ptzcal::calib {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+double CpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// The rotation nearest to m (SVD), with det +1.
+Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d r = svd.matrixU() * svd.matrixV().transpose();
+  if (r.determinant() < 0) {
+    Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+    d(2, 2) = -1;
+    r = svd.matrixU() * d * svd.matrixV().transpose();
+  }
+  return r;
+}
+
+// cam_b_from_cam_a for x_b ~ H x_a of a rotating camera: R_b^T R_a = K_b^-1 H K_a (up to scale).
+Eigen::Matrix3d RelativeRotation(const Eigen::Matrix3d& h_b_from_a, const Eigen::Matrix3d& k_a,
+                                 const Eigen::Matrix3d& k_b) {
+  Eigen::Matrix3d m = k_b.inverse() * h_b_from_a * k_a;
+  const double det = m.determinant();
+  m /= std::cbrt(det);
+  return NearestRotation(m);
+}
+
+// Fraction of a grid over image b that lands inside image a under the predicted homography.
+double PredictedOverlap(const Eigen::Matrix3d& h_a_from_b, const ImageSize& size) {
+  int inside = 0, total = 0;
+  for (int i = 0; i < 8; ++i) {
+    for (int j = 0; j < 8; ++j) {
+      const Eigen::Vector3d p(size.width * (i + 0.5) / 8, size.height * (j + 0.5) / 8, 1.0);
+      const Eigen::Vector3d q = h_a_from_b * p;
+      ++total;
+      if (q.z() <= 0) continue;
+      const double u = q.x() / q.z(), v = q.y() / q.z();
+      if (u >= 0 && u < size.width && v >= 0 && v < size.height) ++inside;
+    }
+  }
+  return static_cast<double>(inside) / total;
+}
+
+struct UnionFind {
+  std::vector<int> parent;
+  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  int Find(int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  void Unite(int a, int b) { parent[Find(a)] = Find(b); }
+};
+
+struct Registered {
+  int a = 0, b = 0;
+  vision::RobustHomography h;               // x_b ~ H x_a
+  std::vector<vision::Match> inlier_matches;  // index0 into a, index1 into b
+};
+
+}  // namespace
+
+Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> frames,
+                                                   const ImageSelfCalOptions& options) {
+  const int n = static_cast<int>(frames.size());
+  if (n < 2) return MakeError(Errc::kInvalidArgument, "self-calibration needs at least two frames");
+  int groups = 0;
+  for (int i = 0; i < n; ++i) {
+    const cv::Mat& g = frames[i].grey;
+    if (g.empty() || (g.type() != CV_8UC1 && g.type() != CV_8UC3))
+      return MakeError(Errc::kInvalidArgument, "frame '" + frames[i].id + "': expected an 8-bit image");
+    if (g.size() != frames[0].grey.size())
+      return MakeError(Errc::kInvalidArgument, "frame '" + frames[i].id + "': size differs from the reference's");
+    if (frames[i].zoom_group < 0) return MakeError(Errc::kInvalidArgument, "negative zoom group");
+    groups = std::max(groups, frames[i].zoom_group + 1);
+  }
+  std::vector<int> group_count(groups, 0);
+  for (const ImageFrame& f : frames) ++group_count[f.zoom_group];
+  for (int g = 0; g < groups; ++g)
+    if (group_count[g] == 0) return MakeError(Errc::kInvalidArgument, "zoom group " + std::to_string(g) + " has no frame");
+
+  const ImageSize size{frames[0].grey.cols, frames[0].grey.rows};
+  auto cancelled = [&] { return options.cancelled && options.cancelled(); };
+  auto progress = [&](const char* stage, int step, int total) {
+    if (options.progress) options.progress(stage, step, total);
+  };
+  ImageSelfCalResult out;
+
+  // 1. Features.
+  auto t0 = Clock::now();
+  const double c0 = CpuSeconds();
+  std::vector<vision::Features> features(n);
+  for (int i = 0; i < n; ++i) {
+    if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
+    progress("features", i + 1, n);
+    cv::Mat grey = frames[i].grey;
+    if (grey.type() == CV_8UC3) cv::cvtColor(frames[i].grey, grey, cv::COLOR_BGR2GRAY);
+    auto f = vision::DetectFeatures(grey, options.features);
+    if (!f) return std::unexpected(f.error());
+    features[i] = std::move(*f);
+  }
+  out.timing.detect_s = Seconds(t0, Clock::now());
+  out.timing.detect_cpu_s = CpuSeconds() - c0;
+
+  vision::RobustHomographyOptions robust = options.robust;
+  robust.image_size = size;
+  std::vector<Registered> registered;
+  // predicted: x_b ~ P x_a from the orientations placed so far. A registration whose inliers it
+  // misses by more than options.max_chain_disagreement_px (median) is a coherent outlier model --
+  // typically a moving object seen by both frames -- and is flagged instead of used.
+  auto register_pair = [&](int a, int b, const std::optional<Eigen::Matrix3d>& predicted) -> Result<void> {
+    auto tm = Clock::now();
+    const double cm = CpuSeconds();
+    ImagePairReport rep;
+    rep.from = a;
+    rep.to = b;
+    auto m = vision::MatchFeatures(features[a], features[b], options.match);
+    if (!m) return std::unexpected(m.error());
+    const auto rows = vision::MatchRows(features[a], features[b], *m);
+    auto th = Clock::now();
+    const double ch = CpuSeconds();
+    out.timing.match_s += Seconds(tm, th);
+    out.timing.match_cpu_s += ch - cm;
+    rep.matches = static_cast<int>(rows.size());
+    if (features[a].points.size() < 4 || features[b].points.size() < 4) {
+      rep.status = vision::PairStatus::kNoFeatures;
+      rep.reason = "a frame has fewer than 4 features (textureless?)";
+    } else if (rows.size() < 4) {
+      rep.status = vision::PairStatus::kTooFewMatches;
+      rep.reason = "only " + std::to_string(rows.size()) + " matches";
+    } else {
+      auto h = vision::EstimateRobustHomography(rows, robust);
+      if (!h) return std::unexpected(h.error());
+      rep.status = h->status;
+      rep.reason = h->reason;
+      rep.inliers = h->num_inliers;
+      rep.quality = h->quality;
+      if (h->IsUsable() && predicted) {
+        std::vector<double> miss;
+        for (size_t k = 0; k < rows.size(); ++k) {
+          if (!h->inlier_mask[k]) continue;
+          const Eigen::Vector3d q = *predicted * Eigen::Vector3d(rows[k](0), rows[k](1), 1.0);
+          miss.push_back(q.z() > 0 ? std::hypot(q.x() / q.z() - rows[k](2), q.y() / q.z() - rows[k](3)) : 1e9);
+        }
+        const double med = miss.empty() ? 0.0 : Median(miss);
+        if (med > options.max_chain_disagreement_px) {
+          rep.status = vision::PairStatus::kNoConsensus;
+          rep.reason = "the homography disagrees with the orientations chained through the reference by " +
+                       std::to_string(med) + " px (median over its inliers): a moving object?";
+        }
+      }
+      if (h->IsUsable() && rep.status == vision::PairStatus::kOk) {
+        Registered r{a, b, *h, {}};
+        for (size_t k = 0; k < m->size(); ++k)
+          if (h->inlier_mask[k]) r.inlier_matches.push_back((*m)[k]);
+        rep.h_to_from_from = h->h_1_from_0;
+        rep.inlier_matches = r.inlier_matches;
+        registered.push_back(std::move(r));
+      }
+    }
+    out.timing.homography_s += Seconds(th, Clock::now());
+    out.timing.homography_cpu_s += CpuSeconds() - ch;
+    out.pairs.push_back(rep);
+    return {};
+  };
+
+  // 2. Every frame against the reference.
+  int step = 0;
+  for (int k = 1; k < n; ++k) {
+    if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
+    progress("match", ++step, n - 1);
+    if (auto r = register_pair(0, k, std::nullopt); !r) return std::unexpected(r.error());
+  }
+
+  // 3. Focal lengths from the closed form on each registration with the reference. The "solve"
+  // stage is timed from here (closed form, orientations, tracks, bundle) minus the registrations
+  // of step 5, which count as match and homography.
+  auto ts = Clock::now();
+  double cs = CpuSeconds();
+  std::vector<double> f0s;
+  std::vector<std::vector<double>> group_focals(groups);
+  std::vector<double> ratio_of(n, 0.0);
+  for (const Registered& r : registered) {
+    std::vector<Eigen::Vector4d> inl;
+    for (const vision::Match& m : r.inlier_matches)
+      inl.emplace_back(features[0].points[m.index0].x(), features[0].points[m.index0].y(),
+                       features[r.b].points[m.index1].x(), features[r.b].points[m.index1].y());
+    auto pt = PanTiltFromPoints(inl, size);
+    if (!pt) continue;
+    ratio_of[r.b] = pt->calibration.focal_ratio;
+    if (pt->calibration.focal_observable) {
+      f0s.push_back(pt->calibration.f0_px);
+      group_focals[frames[r.b].zoom_group].push_back(pt->calibration.fk_px);
+    }
+  }
+  if (f0s.empty()) {
+    std::string why = "no registration with the reference reveals the focal length";
+    if (registered.empty()) why = "no frame could be registered with the reference";
+    for (const ImagePairReport& p : out.pairs)
+      if (p.status != vision::PairStatus::kOk)
+        why += "; " + frames[p.from].id + "-" + frames[p.to].id + ": " + p.reason;
+    return MakeError(Errc::kDegenerateMotion, why);
+  }
+  const double f0 = Median(f0s);
+  group_focals[frames[0].zoom_group].push_back(f0);
+  for (int k = 1; k < n; ++k)  // pure zooms contribute through their ratio
+    if (ratio_of[k] > 0 && group_focals[frames[k].zoom_group].empty()) group_focals[frames[k].zoom_group].push_back(f0 * ratio_of[k]);
+  std::vector<Intrinsics> k_init(groups);
+  for (int g = 0; g < groups; ++g) {
+    if (group_focals[g].empty())
+      return MakeError(Errc::kDegenerateMotion, "zoom group " + std::to_string(g) + ": no frame registered with the reference");
+    k_init[g] = Intrinsics::SquarePixels(Median(group_focals[g]), size.Centre().x(), size.Centre().y());
+  }
+  auto K = [&](int frame) { return k_init[frames[frame].zoom_group].K(); };
+
+  // 4. Orientations relative to the reference: from the registrations, spreading outward.
+  std::vector<std::optional<Eigen::Matrix3d>> rel(n);  // ref_from_cam relative to frame 0
+  rel[0] = Eigen::Matrix3d::Identity();
+  for (const Registered& r : registered)
+    if (r.a == 0) rel[r.b] = RelativeRotation(r.h.h_1_from_0, K(0), K(r.b)).transpose();
+
+  // 5. Other pairs predicted to overlap (or, for frames not yet placed, every pair with them).
+  std::vector<std::pair<int, int>> candidates;
+  auto absolute_hint = [&](int i) -> std::optional<Eigen::Matrix3d> {
+    if (rel[i]) return rel[i];
+    if (frames[i].pan_deg && frames[i].tilt_deg && frames[0].pan_deg && frames[0].tilt_deg) {
+      const Eigen::Matrix3d r0 = OrientationFromPanTiltRoll(DegToRad(*frames[0].pan_deg), DegToRad(*frames[0].tilt_deg), 0.0);
+      const Eigen::Matrix3d ri = OrientationFromPanTiltRoll(DegToRad(*frames[i].pan_deg), DegToRad(*frames[i].tilt_deg), 0.0);
+      return Eigen::Matrix3d(r0.transpose() * ri);
+    }
+    return std::nullopt;
+  };
+  for (int i = 1; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      auto ri = absolute_hint(i), rj = absolute_hint(j);
+      bool try_it = !ri || !rj;
+      if (ri && rj) {
+        const Eigen::Matrix3d h_i_from_j = K(i) * ri->transpose() * (*rj) * K(j).inverse();
+        try_it = PredictedOverlap(h_i_from_j, size) >= options.min_predicted_overlap;
+      }
+      if (try_it) candidates.emplace_back(i, j);
+    }
+  }
+  const auto t5 = Clock::now();
+  const double c5 = CpuSeconds();
+  step = 0;
+  for (const auto& [i, j] : candidates) {
+    if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
+    progress("match", ++step, static_cast<int>(candidates.size()));
+    std::optional<Eigen::Matrix3d> predicted;
+    if (options.max_chain_disagreement_px > 0 && rel[i] && rel[j])
+      predicted = Eigen::Matrix3d(K(j) * rel[j]->transpose() * (*rel[i]) * K(i).inverse());
+    if (auto r = register_pair(i, j, predicted); !r) return std::unexpected(r.error());
+  }
+  // Exclude the step-5 registrations from the solve stage's time.
+  ts += Clock::now() - t5;
+  cs += CpuSeconds() - c5;
+  // Orientation vote: a moving object seen by two frames is a second, coherent homography, which
+  // LMedS locks onto when it fills most of their overlap (even with the reference). Each frame's
+  // orientation is proposed by every registration with a frame placed through the reference; the
+  // proposal most others agree with (within options.vote_tolerance_deg) wins, and registrations
+  // that contradict the winners are flagged and left out of the tracks.
+  if (options.vote_tolerance_deg > 0) {
+    auto angle_deg = [](const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+      return RadToDeg(Eigen::AngleAxisd(a.transpose() * b).angle());
+    };
+    const std::vector<std::optional<Eigen::Matrix3d>> rel0 = rel;
+    for (int k = 1; k < n; ++k) {
+      std::vector<Eigen::Matrix3d> cands;
+      for (const Registered& r : registered) {
+        if (r.b == k && rel0[r.a]) cands.push_back(*rel0[r.a] * RelativeRotation(r.h.h_1_from_0, K(r.a), K(r.b)).transpose());
+        if (r.a == k && rel0[r.b]) cands.push_back(*rel0[r.b] * RelativeRotation(r.h.h_1_from_0, K(r.a), K(r.b)));
+      }
+      int best = -1, best_support = 0;
+      for (size_t c = 0; c < cands.size(); ++c) {
+        int support = 0;
+        for (size_t d = 0; d < cands.size(); ++d) support += angle_deg(cands[c], cands[d]) <= options.vote_tolerance_deg;
+        if (support > best_support) best = static_cast<int>(c), best_support = support;
+      }
+      if (best >= 0) rel[k] = cands[best];
+    }
+    std::vector<Registered> kept;
+    for (Registered& r : registered) {
+      if (rel[r.a] && rel[r.b]) {
+        const Eigen::Matrix3d want = rel[r.b]->transpose() * (*rel[r.a]);
+        const double miss = angle_deg(want, RelativeRotation(r.h.h_1_from_0, K(r.a), K(r.b)));
+        if (miss > options.vote_tolerance_deg) {
+          for (ImagePairReport& rep : out.pairs) {
+            if (rep.from == r.a && rep.to == r.b) {
+              rep.status = vision::PairStatus::kNoConsensus;
+              rep.reason = "its rotation contradicts the orientations most registrations agree on by " +
+                           std::to_string(miss) + " deg: a moving object?";
+              rep.inlier_matches.clear();
+            }
+          }
+          continue;
+        }
+      }
+      kept.push_back(std::move(r));
+    }
+    registered = std::move(kept);
+  }
+  for (bool placed = true; placed;) {
+    placed = false;
+    for (const Registered& r : registered) {
+      if (rel[r.a] && !rel[r.b]) {
+        // x_b ~ H x_a: R_b^T R_a = K_b^-1 H K_a, so R_b = R_a (R_b^T R_a)^T.
+        rel[r.b] = Eigen::Matrix3d(*rel[r.a] * RelativeRotation(r.h.h_1_from_0, K(r.a), K(r.b)).transpose());
+        placed = true;
+      } else if (rel[r.b] && !rel[r.a]) {
+        rel[r.a] = Eigen::Matrix3d(*rel[r.b] * RelativeRotation(r.h.h_1_from_0, K(r.a), K(r.b)));
+        placed = true;
+      }
+    }
+  }
+  std::vector<int> bundle_index(n, -1);
+  for (int i = 0; i < n; ++i) {
+    if (rel[i]) {
+      bundle_index[i] = static_cast<int>(out.bundle_frames.size());
+      out.bundle_frames.push_back(i);
+    } else {
+      out.excluded_frames.push_back(i);
+      out.excluded_reasons.push_back("no usable registration with any placed frame");
+    }
+  }
+
+  // 6. Tracks: matched features joined across pairs; a track holding two features of one frame is
+  // inconsistent and dropped whole.
+  std::vector<int> offset(n + 1, 0);
+  for (int i = 0; i < n; ++i) offset[i + 1] = offset[i] + static_cast<int>(features[i].points.size());
+  UnionFind uf(static_cast<size_t>(offset[n]));
+  for (const Registered& r : registered)
+    for (const vision::Match& m : r.inlier_matches) uf.Unite(offset[r.a] + m.index0, offset[r.b] + m.index1);
+  std::map<int, std::vector<std::pair<int, int>>> tracks;  // root -> (frame, feature)
+  for (const Registered& r : registered) {
+    for (const vision::Match& m : r.inlier_matches) {
+      tracks[uf.Find(offset[r.a] + m.index0)];
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    if (bundle_index[i] < 0) continue;
+    for (int f = 0; f < static_cast<int>(features[i].points.size()); ++f) {
+      auto it = tracks.find(uf.Find(offset[i] + f));
+      if (it != tracks.end()) it->second.emplace_back(i, f);
+    }
+  }
+  RotatingBundleProblem problem;
+  problem.image_size = size;
+  for (int g = 0; g < groups; ++g) {
+    BundleZoomGroup bg;
+    bg.intrinsics = k_init[g];
+    bg.distortion = Distortion::Identity(options.distortion, 0.0);
+    problem.groups.push_back(bg);
+  }
+  // With hardware angles the reference is placed at its reported orientation, so that frames are
+  // in the head's own frame, where the physical pan-tilt composition holds exactly.
+  const bool have_angles = std::all_of(out.bundle_frames.begin(), out.bundle_frames.end(), [&](int i) {
+    return frames[i].pan_deg.has_value() && frames[i].tilt_deg.has_value();
+  });
+  const Eigen::Matrix3d r0 = have_angles ? OrientationFromPanTiltRoll(DegToRad(*frames[0].pan_deg),
+                                                                      DegToRad(*frames[0].tilt_deg), 0.0)
+                                         : Eigen::Matrix3d::Identity();
+  for (int i : out.bundle_frames) {
+    BundleFrame bf;
+    bf.id = frames[i].id;
+    bf.zoom_group = frames[i].zoom_group;
+    bf.ref_from_cam = r0 * (*rel[i]);
+    if (options.prior_sigma_deg) {
+      bf.pan_deg = frames[i].pan_deg;
+      bf.tilt_deg = frames[i].tilt_deg;
+    }
+    problem.frames.push_back(bf);
+  }
+  int point = 0;
+  for (const auto& [root, members] : tracks) {
+    if (members.size() < 2) continue;
+    bool consistent = true;
+    for (size_t a = 0; a < members.size() && consistent; ++a)
+      for (size_t b = a + 1; b < members.size(); ++b)
+        if (members[a].first == members[b].first) consistent = false;
+    if (!consistent) continue;
+    for (const auto& [frame, f] : members)
+      problem.observations.push_back({bundle_index[frame], point, features[frame].points[f]});
+    ++point;
+  }
+  out.num_tracks = point;
+  out.num_observations = static_cast<int>(problem.observations.size());
+
+  // 7. The bundle.
+  if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
+  progress("solve", 1, 1);
+  RotatingBundleOptions bo;
+  bo.square_pixels = options.square_pixels;
+  bo.zero_skew = options.zero_skew;
+  bo.fixed.cx = bo.fixed.cy = options.fix_principal_point;
+  bo.distortion_model = options.distortion;
+  bo.rotation_model = have_angles ? BundleRotationModel::kPanTilt : BundleRotationModel::kGeneral;
+  bo.prior_sigma_deg = options.prior_sigma_deg;
+  bo.estimate_pan_scale = bo.estimate_tilt_scale = options.prior_sigma_deg && options.estimate_encoder_scale;
+  bo.loss = options.loss;
+  bo.loss_scale_px = options.loss_scale_px;
+  bo.max_iterations = options.max_iterations;
+  auto solved = SolveRotatingBundle(problem, bo);
+  out.timing.solve_s = Seconds(ts, Clock::now());
+  out.timing.solve_cpu_s = CpuSeconds() - cs;
+  out.features = std::move(features);
+  if (!solved) return std::unexpected(solved.error());
+  out.bundle = std::move(*solved);
+  return out;
+}
+
+}  // namespace ptzcal::calib

@@ -1,0 +1,13 @@
+# The 10-set Monte-Carlo runs of issue 4's acceptance list (rendering, SIFT and a bundle per set).
+ptzcal_add_test(calib_imagecal_random_sets_test
+  SRCS random_sets_test.cpp
+  DEPS ptzcal_calib_imagecal ptzcal_test_support
+  LABELS slow
+  TIMEOUT 600)
+# Zoom sequence, near-degenerate motion, textureless and non-overlapping frames (54 s measured
+# on the loaded shared machine, the 15-frame zoom sequence most of it).
+ptzcal_add_test(calib_imagecal_test
+  SRCS image_selfcal_test.cpp
+  DEPS ptzcal_calib_imagecal ptzcal_test_support
+  LABELS slow
+  TIMEOUT 300)

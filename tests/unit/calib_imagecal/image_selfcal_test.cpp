@@ -1,0 +1,111 @@
+// Issue 4 acceptance: zoom sequence, near-degenerate motion, textureless and non-overlapping
+// frames.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "calib/imagecal/image_selfcal.h"
+#include "calib/imagecal/synthetic_sets.h"
+
+namespace ptzcal::calib {
+namespace {
+
+TEST(ImageSelfCal, ZoomSequenceGivesEachFocalLengthWithinOnePercent) {
+  SyntheticSetOptions so;
+  so.noise_sigma = 2.0;
+  so.seed = 31;
+  const double focals[] = {800.0, 1200.0, 2000.0};
+  for (double f : focals) {
+    SyntheticZoomSetting s;
+    s.intrinsics = Intrinsics::SquarePixels(f, 324.0, 236.0);
+    s.distortion = Distortion::Identity(DistortionModel::kPoly);
+    s.distortion.coeffs[0] = -0.1;
+    s.offsets_fov = {{0.0, 0.0}, {0.4, 0.0}, {-0.4, 0.0}, {0.0, 0.4}, {0.0, -0.4}};
+    so.settings.push_back(s);
+  }
+  auto set = RenderSyntheticSet(so);
+  ASSERT_TRUE(set.has_value()) << set.error().message;
+  ASSERT_EQ(set->frames.size(), 15u);
+  auto r = SelfCalibrateFromImages(set->frames, ImageSelfCalOptions{});
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  ASSERT_EQ(r->bundle.intrinsics.size(), 3u);
+  for (int g = 0; g < 3; ++g) {
+    const double err = std::abs(r->bundle.intrinsics[g].fx / focals[g] - 1.0);
+    std::printf("zoom group %d: focal %.2f (true %.0f), error %.4f%%\n", g, r->bundle.intrinsics[g].fx, focals[g], 100 * err);
+    EXPECT_LT(err, 0.01) << "group " << g;
+  }
+}
+
+TEST(ImageSelfCal, NearPureZoomGivesTheRatioAndSaysTheFocalIsPoorlyDetermined) {
+  SyntheticSetOptions so;
+  so.noise_sigma = 2.0;
+  so.seed = 41;
+  // Offsets of 0.3 degrees: at f = 1000 the field of view is 35.5 x 27 degrees.
+  SyntheticZoomSetting wide, tele;
+  wide.intrinsics = Intrinsics::SquarePixels(1000.0, 320.0, 240.0);
+  tele.intrinsics = Intrinsics::SquarePixels(2000.0, 320.0, 240.0);
+  // Each frame differs from the reference by the zoom factor and a 0.3 degree pan or tilt only.
+  wide.offsets_fov = {{0.0, 0.0}};
+  tele.offsets_fov = {{0.3 / 18.18, 0.0}, {0.0, -0.3 / 13.69}};
+  so.settings = {wide, tele};
+  auto set = RenderSyntheticSet(so);
+  ASSERT_TRUE(set.has_value()) << set.error().message;
+  ImageSelfCalOptions options;
+  options.distortion = DistortionModel::kNone;
+  auto r = SelfCalibrateFromImages(set->frames, options);
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  ASSERT_EQ(r->bundle.intrinsics.size(), 2u);
+  const double ratio = r->bundle.intrinsics[1].fx / r->bundle.intrinsics[0].fx;
+  std::printf("ratio %.5f (true 2), f0 %.1f\n", ratio, r->bundle.intrinsics[0].fx);
+  EXPECT_LT(std::abs(ratio / 2.0 - 1.0), 0.005);
+  // Poorly determined: reported unobservable, or a standard deviation over 1% of it (twice the
+  // 0.5% the acceptance asks of a well-posed set, so no user would take it for calibrated).
+  bool unobservable = false;
+  for (const std::string& u : r->bundle.unobservable) unobservable |= (u == "focal" || u == "fx");
+  const auto& sd = r->bundle.stddev;
+  const bool large_sd = !sd.empty() && sd[0].fx && *sd[0].fx > 0.01 * r->bundle.intrinsics[0].fx;
+  std::printf("focal stddev %s\n", (!sd.empty() && sd[0].fx) ? std::to_string(*sd[0].fx).c_str() : "none (unobservable)");
+  EXPECT_TRUE(unobservable || large_sd);
+}
+
+TEST(ImageSelfCal, TexturelessFramesGiveAClearErrorPerPair) {
+  std::vector<ImageFrame> frames(2);
+  frames[0] = {"grey0.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), {}, {}, 0};
+  frames[1] = {"grey1.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), {}, {}, 0};
+  auto r = SelfCalibrateFromImages(frames, ImageSelfCalOptions{});
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, Errc::kDegenerateMotion);
+  EXPECT_NE(r.error().message.find("grey0.png-grey1.png"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("textureless"), std::string::npos) << r.error().message;
+}
+
+TEST(ImageSelfCal, FramesWithoutOverlapGiveAClearErrorPerPair) {
+  SyntheticSetOptions so;
+  SyntheticZoomSetting s;
+  s.intrinsics = Intrinsics::SquarePixels(800.0, 320.0, 240.0);
+  s.offsets_fov = {{0.0, 0.0}, {2.5, 0.0}, {-2.5, 0.0}};  // 2.5 fields of view apart
+  so.settings = {s};
+  so.noise_sigma = 2.0;
+  auto set = RenderSyntheticSet(so);
+  ASSERT_TRUE(set.has_value()) << set.error().message;
+  auto r = SelfCalibrateFromImages(set->frames, ImageSelfCalOptions{});
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, Errc::kDegenerateMotion);
+  std::printf("%s\n", r.error().message.c_str());
+  EXPECT_NE(r.error().message.find("frame0.png-frame1.png"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("frame0.png-frame2.png"), std::string::npos) << r.error().message;
+}
+
+TEST(ImageSelfCal, RejectsMismatchedInput) {
+  std::vector<ImageFrame> one(1);
+  one[0].grey = cv::Mat(48, 64, CV_8UC1, cv::Scalar(0));
+  EXPECT_EQ(SelfCalibrateFromImages(one, {}).error().code, Errc::kInvalidArgument);
+  std::vector<ImageFrame> two(2);
+  two[0].grey = cv::Mat(48, 64, CV_8UC1, cv::Scalar(0));
+  two[1].grey = cv::Mat(40, 64, CV_8UC1, cv::Scalar(0));
+  EXPECT_EQ(SelfCalibrateFromImages(two, {}).error().code, Errc::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace ptzcal::calib
