@@ -51,6 +51,13 @@ ProtoErrc FromDriver(drivers::Errc e) {
 
 const std::set<std::string> kTopics = {"position", "progress", "calibration", "drift"};
 
+// The zoom model of a calibration record: one setting per calibrated zoom.
+calib::Result<calib::ZoomModel> ZoomModelOf(const CalibrationRecord& record) {
+  std::vector<calib::ZoomSetting> settings;
+  for (const ZoomCalibration& z : record.zooms) settings.push_back({z.zoom_raw, z.intrinsics, z.distortion, z.stddev});
+  return calib::ZoomModel::Fit(std::move(settings));
+}
+
 }  // namespace
 
 Server::Server(ServerOptions options, std::unique_ptr<DeviceWorker> worker, CalibrationStore store, SolveFn solve)
@@ -476,9 +483,7 @@ void Server::PollMoveWaiters() {
 std::optional<ZoomCalibration> Server::CalibrationAt(double zoom_raw) const {
   if (!store_.current() || store_.current()->zooms.empty()) return std::nullopt;
   const CalibrationRecord& cur = *store_.current();
-  std::vector<calib::ZoomSetting> settings;
-  for (const ZoomCalibration& z : cur.zooms) settings.push_back({z.zoom_raw, z.intrinsics, z.distortion, z.stddev});
-  auto model = calib::ZoomModel::Fit(settings);
+  auto model = ZoomModelOf(cur);
   if (!model) return std::nullopt;
   const calib::ZoomModelQuery q = model->At(zoom_raw);
   // The encoder scales are the head's, not the lens's: take the nearest setting's.
@@ -856,9 +861,7 @@ void Server::CmdCalibration(Client& c, const Request& r) {
     Send(c.id, EncodeReply(r.id, r.command, {{"calibration", ToJson(cur)}}));
     return;
   }
-  std::vector<calib::ZoomSetting> settings;
-  for (const ZoomCalibration& z : cur.zooms) settings.push_back({z.zoom_raw, z.intrinsics, z.distortion, z.stddev});
-  auto model = calib::ZoomModel::Fit(settings);
+  auto model = ZoomModelOf(cur);
   if (!model) {
     Send(c.id, EncodeError(r.id, ProtoErrc::kInternal, "zoom model: " + model.error().message));
     return;
@@ -912,9 +915,7 @@ void Server::CmdExport(Client& c, const Request& r) {
     Send(c.id, EncodeReply(r.id, r.command, {{"format", fmt}, {"content", ToJson(cur).dump(2) + "\n"}}));
     return;
   }
-  std::vector<calib::ZoomSetting> settings;
-  for (const ZoomCalibration& z : cur.zooms) settings.push_back({z.zoom_raw, z.intrinsics, z.distortion, z.stddev});
-  auto model = calib::ZoomModel::Fit(settings);
+  auto model = ZoomModelOf(cur);
   if (!model) {
     Send(c.id, EncodeError(r.id, ProtoErrc::kInternal, "zoom model: " + model.error().message));
     return;
