@@ -11,6 +11,8 @@
 namespace ptzcal::calib::vision {
 namespace {
 
+constexpr float kOrbScaleFactor = 1.2f;  // OpenCV's default, spelled out: the correction needs it
+
 Result<cv::Mat> AsGrey(const cv::Mat& image, const char* what) {
   if (image.empty()) return MakeError(Errc::kInvalidArgument, std::string(what) + " is empty");
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
@@ -19,6 +21,33 @@ Result<cv::Mat> AsGrey(const cv::Mat& image, const char* what) {
   cv::Mat grey;
   cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
   return grey;
+}
+
+// Where a keypoint really is, in OpenCV's centre convention. OpenCV 4.6 reports keypoints of
+// resampled pyramid levels as level coordinate times nominal scale, but cv::resize maps pixel
+// centres, not corners (level x <-> (x + 0.5) * W / W_level - 0.5 of the input):
+// - SIFT doubles the image first (INTER_LINEAR) and then halves by taking every other pixel, so
+//   every keypoint sits 0.25 px right of and below the true extremum whatever its octave;
+// - ORB level l is cvRound(W / 1.2^l) wide, so its keypoints are off by a level-dependent amount.
+// A constant offset of every point is exactly a shift of the principal point (0.25 px here,
+// several of the bundle's standard deviations), so it is removed, not averaged away.
+cv::Point2d UnbiasedKeypoint(const cv::KeyPoint& kp, DetectorType detector, cv::Size image,
+                             double orb_scale_factor) {
+  switch (detector) {
+    case DetectorType::kSift:
+      return {kp.pt.x - 0.25, kp.pt.y - 0.25};
+    case DetectorType::kOrb: {
+      if (kp.octave <= 0) return kp.pt;
+      const double scale = std::pow(orb_scale_factor, kp.octave);
+      const double level_w = cvRound(image.width / scale);
+      const double level_h = cvRound(image.height / scale);
+      return {(kp.pt.x / scale + 0.5) * (image.width / level_w) - 0.5,
+              (kp.pt.y / scale + 0.5) * (image.height / level_h) - 0.5};
+    }
+    case DetectorType::kAkaze:
+      break;  // AKAZE's nonlinear scale space keeps the input resolution at every level
+  }
+  return kp.pt;
 }
 
 }  // namespace
@@ -43,7 +72,7 @@ Result<Features> DetectFeatures(const cv::Mat& image, const FeatureOptions& opti
       break;
     }
     case DetectorType::kOrb: {
-      auto orb = cv::ORB::create(options.max_features);
+      auto orb = cv::ORB::create(options.max_features, kOrbScaleFactor);
       orb->detectAndCompute(*grey, cv::noArray(), f.keypoints, f.descriptors);
       break;
     }
@@ -57,7 +86,10 @@ Result<Features> DetectFeatures(const cv::Mat& image, const FeatureOptions& opti
     }
   }
   f.points.reserve(f.keypoints.size());
-  for (const cv::KeyPoint& kp : f.keypoints) f.points.emplace_back(kp.pt.x + 0.5, kp.pt.y + 0.5);
+  for (const cv::KeyPoint& kp : f.keypoints) {
+    const cv::Point2d p = UnbiasedKeypoint(kp, options.detector, grey->size(), kOrbScaleFactor);
+    f.points.emplace_back(p.x + 0.5, p.y + 0.5);
+  }
   return f;
 }
 

@@ -6,7 +6,9 @@
 //
 // Every point this module returns is in the project's pixel convention (origin at the top-left
 // pixel corner, pixel centres at half-integers): OpenCV's keypoint coordinates (pixel centres at
-// integers) plus 0.5. Match rows are (u0, v0, u1, v1), the convention of calib/geometry.
+// integers) plus 0.5, after removing the offset OpenCV's SIFT (+0.25 px) and ORB (per level) put
+// on keypoints found on resampled pyramid levels. Match rows are (u0, v0, u1, v1), the
+// convention of calib/geometry.
 #pragma once
 
 #include <Eigen/Core>
@@ -41,7 +43,7 @@ struct FeatureOptions {
 
 struct Features {
   std::vector<cv::KeyPoint> keypoints;  // OpenCV convention, as detected
-  std::vector<Eigen::Vector2d> points;  // project convention: keypoint + (0.5, 0.5)
+  std::vector<Eigen::Vector2d> points;  // project convention: unbiased keypoint + (0.5, 0.5)
   cv::Mat descriptors;                  // one row per keypoint (float for SIFT, binary otherwise)
   DetectorType detector = DetectorType::kSift;
 };

@@ -49,8 +49,11 @@ void RunRandomSets(double mover_fraction, double focal_tol, bool check_all, bool
       angle_err = std::max({angle_err, std::abs(AngleDiffDeg(est.pan_deg, truth.pan_deg)),
                             std::abs(AngleDiffDeg(est.tilt_deg, truth.tilt_deg))});
     }
-    std::printf("set %d f=%.1f k1=%.3f: focal err %.4f%%, pp err %.2f px, curve err %.3f px, angle err %.4f deg\n", set,
-                s.intrinsics.fx, s.distortion.coeffs[0], 100 * focal_err, pp_err, curve_err, angle_err);
+    const auto& sd = r->bundle.stddev.empty() ? IntrinsicsStddev{} : r->bundle.stddev[0];
+    std::printf("set %d f=%.1f k1=%.3f: focal err %.4f%%, pp err (%.2f, %.2f) px (sd %.2f, %.2f), curve err %.3f px, "
+                "angle err %.4f deg\n",
+                set, s.intrinsics.fx, s.distortion.coeffs[0], 100 * focal_err, k.cx - s.intrinsics.cx,
+                k.cy - s.intrinsics.cy, sd.cx.value_or(-1), sd.cy.value_or(-1), curve_err, angle_err);
     EXPECT_LT(focal_err, focal_tol);
     if (!check_all) continue;
     EXPECT_LT(pp_err, 5.0);
@@ -65,16 +68,10 @@ void RunRandomSets(double mover_fraction, double focal_tol, bool check_all, bool
   }
 }
 
+// The principal point within three of its reported standard deviations holds only because
+// DetectFeatures removes OpenCV's +0.25 px SIFT keypoint offset (features.h): left in, it shifts
+// the principal point by 0.25 px against standard deviations of 0.03-0.1 px.
 TEST(ImageSelfCalRandomSets, TenSetsMeetFocalPrincipalPointDistortionAndAngleTargets) {
-  RunRandomSets(0.0, 0.005, true, false, 20261212);
-}
-
-// KNOWN FAILURE (issue 4 stays open): the principal point comes out biased by 0.2-0.3 px while its
-// reported standard deviation is 0.03-0.1 px, so "within three reported standard deviations" fails
-// in 7 of the 10 sets. A systematic error (a sub-pixel convention slip between the renderer and the
-// feature coordinates is the first suspect), not noise. Disabled, not loosened: run it with
-// --gtest_also_run_disabled_tests while fixing the cause.
-TEST(ImageSelfCalRandomSets, DISABLED_PrincipalPointWithinThreeReportedStandardDeviations) {
   RunRandomSets(0.0, 0.005, true, true, 20261212);
 }
 

@@ -62,6 +62,44 @@ INSTANTIATE_TEST_SUITE_P(Detectors, VisionDetectorTest,
                                            DetectorCase{DetectorType::kAkaze, 0.15}),
                          [](const auto& info) { return std::string(ToString(info.param.type)); });
 
+// Mirroring an image mirrors every feature: a keypoint at x in a W-wide image is at W - x in its
+// mirror (project convention), so the mean of x + x' - W over features found in both is twice
+// the detector's positional bias. OpenCV's SIFT alone puts +0.25 px there (its doubled base
+// image), ORB a level-dependent amount; DetectFeatures must remove both, in both axes.
+TEST_P(VisionDetectorTest, KeypointsAreUnbiasedUnderMirroring) {
+  auto frame = SharedRenderer().Render(DefaultSpec());
+  ASSERT_TRUE(frame.has_value());
+  const cv::Mat& image = frame->grey;
+  FeatureOptions fo;
+  fo.detector = GetParam().type;
+  fo.max_features = 3000;
+  auto f = DetectFeatures(image, fo);
+  ASSERT_TRUE(f.has_value());
+  for (int flip_code : {1, 0}) {  // about the vertical axis (x), then the horizontal one (y)
+    cv::Mat mirrored;
+    cv::flip(image, mirrored, flip_code);
+    auto g = DetectFeatures(mirrored, fo);
+    ASSERT_TRUE(g.has_value());
+    const double extent = flip_code == 1 ? image.cols : image.rows;
+    double sum = 0.0;
+    int n = 0;
+    for (const Eigen::Vector2d& p : f->points) {
+      Eigen::Vector2d q = p;
+      q[flip_code == 1 ? 0 : 1] = extent - q[flip_code == 1 ? 0 : 1];
+      double best = 0.5;
+      const Eigen::Vector2d* partner = nullptr;
+      for (const Eigen::Vector2d& r : g->points)
+        if ((r - q).norm() < best) best = (r - q).norm(), partner = &r;
+      if (partner == nullptr) continue;
+      const int axis = flip_code == 1 ? 0 : 1;
+      sum += p[axis] + (*partner)[axis] - extent;
+      ++n;
+    }
+    ASSERT_GT(n, 300) << "flip " << flip_code;
+    EXPECT_NEAR(sum / n / 2.0, 0.0, 0.02) << "flip " << flip_code << ", " << n << " features";
+  }
+}
+
 // The mutual check keeps only pairs that are each other's nearest neighbour: no feature appears
 // twice, and switching it off can only add matches.
 TEST(VisionMatchFeatures, MutualCheckGivesOneToOneMatches) {
