@@ -51,43 +51,25 @@ void PrintTable3(uint64_t seed) {
                                  {{1005.7, 1006.3, -1.8, -0.5, -0.1}, {81.9, 92.1, 24.4, 4.4, 8.5}}};
   for (int ni = 0; ni < 2; ++ni) {
     const double noise = ni == 0 ? 1.0 : 2.0;
-    double sum[5] = {0}, sum_sq[5] = {0};
-    std::vector<double> ku;
-    int ok = 0, failed = 0;
-    for (int run = 0; run < 100; ++run) {
-      auto r = hx::RunRotatingLinear(hx::MakeMultiView({}, seed + run), noise);
-      if (!r) {
-        ++failed;
-        continue;
-      }
-      const Intrinsics& k = r->intrinsics;
-      const double v[5] = {k.fx, k.fy, k.cx - 350.0, k.cy - 230.0, k.skew};
-      for (int i = 0; i < 5; ++i) {
-        sum[i] += v[i];
-        sum_sq[i] += v[i] * v[i];
-      }
-      ku.push_back(k.fx);
-      ++ok;
-    }
-    double mean[5], sd[5];
-    for (int i = 0; i < 5; ++i) {
-      mean[i] = sum[i] / ok;
-      sd[i] = std::sqrt(std::max(0.0, sum_sq[i] / ok - mean[i] * mean[i]));
-    }
+    const hx::Table3Statistics st = hx::RunTable3(noise, seed, 100);
+    const double* mean = st.mean;
+    const double* sd = st.sigma;
     std::printf("%6.1f %-5s | %8.1f %8.1f %7.1f %7.1f %6.1f | %8.1f %8.1f %7.1f %7.1f %6.1f\n",
                 noise, "mean", mean[0], mean[1], mean[2], mean[3], mean[4], paper[ni][0][0],
                 paper[ni][0][1], paper[ni][0][2], paper[ni][0][3], paper[ni][0][4]);
     std::printf("%6s %-5s | %8.1f %8.1f %7.1f %7.1f %6.1f | %8.1f %8.1f %7.1f %7.1f %6.1f\n", "",
                 "sigma", sd[0], sd[1], sd[2], sd[3], sd[4], paper[ni][1][0], paper[ni][1][1],
                 paper[ni][1][2], paper[ni][1][3], paper[ni][1][4]);
-    std::sort(ku.begin(), ku.end());
-    const double robust = 0.5 * (ku[static_cast<size_t>(0.84 * ku.size())] -
-                                 ku[static_cast<size_t>(0.16 * ku.size())]);
-    int far = 0;
-    for (double v : ku) far += std::abs(v - 1000.0) > 150.0;
-    std::printf("%6s k_u median %.1f, robust sigma %.1f, %d runs off by > 15%%, %d failed\n", "",
-                ku[ku.size() / 2], robust, far, failed);
+    std::printf("%6s over %d runs; %d flagged focal-unobservable (near-exceptional, Section 12), "
+                "%d failed; k_u median %.1f, robust sigma %.1f, %d runs off by > 15%%\n",
+                "", st.ok, st.flagged, st.failed, st.ku_median, st.ku_robust_sigma, st.ku_far);
   }
+  // 100 runs leave the plain sigma at the mercy of one or two draws: the same at 1000 seeds.
+  const hx::Table3Statistics big = hx::RunTable3(1.0, seed, 1000);
+  std::printf("%6.1f 1000 runs: k_u mean %.1f sigma %.1f over %d runs, %d flagged, %d failed, %d "
+              "off by > 15%%, robust sigma %.1f\n",
+              1.0, big.mean[0], big.sigma[0], big.ok, big.flagged, big.failed, big.ku_far,
+              big.ku_robust_sigma);
 }
 
 void PrintTable8(uint64_t seed) {

@@ -1,6 +1,7 @@
 #include "calib/geometry/hartley_experiment.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -128,6 +129,43 @@ Result<RotatingCalibration> RunRotatingLinear(const Configuration& config, doubl
   RotatingLinearOptions ro;
   ro.image_size = kImageSize;
   return CalibrateRotatingLinear(hs, ro);
+}
+
+Table3Statistics RunTable3(double sigma, uint64_t first_seed, int runs) {
+  Table3Statistics st;
+  double sum[5] = {0}, sum_sq[5] = {0};
+  std::vector<double> ku;
+  for (int run = 0; run < runs; ++run) {
+    auto r = RunRotatingLinear(MakeMultiView({}, first_seed + run), sigma);
+    if (!r) {
+      ++st.failed;
+      continue;
+    }
+    if (!r->unobservable.empty()) {
+      ++st.flagged;
+      continue;
+    }
+    const Intrinsics& k = r->intrinsics;
+    const double v[5] = {k.fx, k.fy, k.cx - 0.5 * kImageSize.width, k.cy - 0.5 * kImageSize.height,
+                         k.skew};
+    for (int i = 0; i < 5; ++i) {
+      sum[i] += v[i];
+      sum_sq[i] += v[i] * v[i];
+    }
+    ku.push_back(k.fx);
+    st.ku_far += std::abs(k.fx - 1000.0) > 150.0;
+  }
+  st.ok = static_cast<int>(ku.size());
+  if (st.ok == 0) return st;
+  for (int i = 0; i < 5; ++i) {
+    st.mean[i] = sum[i] / st.ok;
+    st.sigma[i] = std::sqrt(std::max(0.0, sum_sq[i] / st.ok - st.mean[i] * st.mean[i]));
+  }
+  std::sort(ku.begin(), ku.end());
+  st.ku_median = ku[ku.size() / 2];
+  st.ku_robust_sigma = 0.5 * (ku[static_cast<size_t>(0.84 * ku.size())] -
+                              ku[static_cast<size_t>(0.16 * ku.size())]);
+  return st;
 }
 
 Result<TwoViewCalibration> RunTwoView(const Configuration& config, double sigma,

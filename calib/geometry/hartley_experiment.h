@@ -63,6 +63,21 @@ Configuration MakeTwoView(const TwoViewSetup& setup, uint64_t seed);
 // Section 5.2 chaining from view 0 (the reference) then Section 6.
 Result<RotatingCalibration> RunRotatingLinear(const Configuration& config, double sigma);
 
+// Table 3: `runs` configurations (seeds first_seed, first_seed + 1, ...) of the 3-view, 10 deg
+// protocol at one noise level. Statistics are over the runs that succeed with the focal length
+// observable; runs flagged near-exceptional (unobservable non-empty, Section 12) and failed runs
+// are counted, not averaged. Principal point relative to the image centre, as in the paper.
+struct Table3Statistics {
+  int ok = 0, flagged = 0, failed = 0;
+  // k_u, k_v, p_u, p_v, skew
+  double mean[5] = {0, 0, 0, 0, 0};
+  double sigma[5] = {0, 0, 0, 0, 0};
+  double ku_median = 0.0;
+  double ku_robust_sigma = 0.0;  // half the 16-84 percentile range of k_u
+  int ku_far = 0;                // unflagged runs with |k_u - 1000| > 150 (15%)
+};
+Table3Statistics RunTable3(double sigma, uint64_t first_seed, int runs);
+
 // Section 5.1 DLT between views 0 and 1 then Section 11.
 Result<TwoViewCalibration> RunTwoView(const Configuration& config, double sigma,
                                       TwoViewConstraint constraint);

@@ -3,11 +3,14 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <optional>
 #include <string>
 
 #include "calib/core/rotation.h"
 #include "calib/geometry/conditioning.h"
 #include "calib/geometry/homography.h"
+#include "calib/geometry/unobservable.h"
 
 namespace ptzcal::calib {
 namespace internal {
@@ -28,6 +31,38 @@ Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m) {
 }
 
 }  // namespace internal
+namespace {
+
+// k_u, k_v (conditioned units) of the upper Cholesky factor of the conic with entries a.
+std::optional<Eigen::Vector2d> FocalsOf(const Eigen::Matrix<double, 6, 1>& a) {
+  Eigen::Matrix3d c;
+  c << a(0), a(1), a(2), a(1), a(3), a(4), a(2), a(4), a(5);
+  auto k = UpperCholesky(c);
+  if (!k) return std::nullopt;
+  return Eigen::Vector2d((*k)(0, 0), (*k)(1, 1));
+}
+
+// First-order perturbation of the null vector of X (X a = 0, |a| = 1): da = -sum_{i<6} v_i
+// (u_i^T dX a) / s_i. With the components u_i^T dX a of variance sigma^2 each, the variance of
+// k along v_i is (dk/da . v_i)^2 sigma^2 / s_i^2; sigma^2 is estimated by s_6^2 / dof.
+double FocalRelSigma(const Eigen::Matrix<double, 6, 1>& sv, const Eigen::Matrix<double, 6, 6>& v,
+                     const Eigen::Vector2d& focals, double dof) {
+  const double noise = sv(5) / std::sqrt(dof);
+  constexpr double kStep = 1e-7;  // |a| = 1: central differences, well inside the PD cone
+  Eigen::Vector2d var = Eigen::Vector2d::Zero();
+  for (int i = 0; i < 5; ++i) {
+    const Eigen::Matrix<double, 6, 1> dir = v.col(i);
+    const auto plus = FocalsOf(v.col(5) + kStep * dir);
+    const auto minus = FocalsOf(v.col(5) - kStep * dir);
+    // Leaving the positive-definite cone within 1e-7 of a: the focal is not determined.
+    if (!plus || !minus) return std::numeric_limits<double>::infinity();
+    const Eigen::Vector2d grad = (*plus - *minus) / (2.0 * kStep);
+    var += (grad * (noise / sv(i))).cwiseAbs2();
+  }
+  return std::max(std::sqrt(var(0)) / focals(0), std::sqrt(var(1)) / focals(1));
+}
+
+}  // namespace
 
 Result<Eigen::Matrix3d> UpperCholesky(const Eigen::Matrix3d& c_in) {
   if (!c_in.allFinite()) return MakeError(Errc::kNonFinite, "the conic has a non-finite entry");
@@ -129,6 +164,14 @@ Result<RotatingCalibration> CalibrateRotatingLinear(std::span<const Eigen::Matri
     return MakeError(Errc::kNonFinite, "the calibration matrix is not finite");
   out.singular_value_ratio = sv(5) / sv(4);
   out.condition_number = sv(0) / sv(4);
+  const Eigen::Vector2d focals((*kc)(0, 0), (*kc)(1, 1));
+  out.focal_rel_sigma = FocalRelSigma(sv, svd.matrixV(), focals, 5.0 * rotating - 5.0);
+  if (out.focal_rel_sigma >= options.max_focal_rel_sigma) {
+    // Section 12: the rotations are too close to the principal axis for the data to fix the
+    // scale of K diag(alpha, alpha, 1); the principal point and k_u / k_v remain determined.
+    out.unobservable = {std::string(unobservable::kFocal), std::string(unobservable::kFx),
+                        std::string(unobservable::kFy), std::string(unobservable::kSkew)};
+  }
   out.ref_from_cam.push_back(Eigen::Matrix3d::Identity());
   const Eigen::Matrix3d kc_inv = kc->inverse();
   double res_sq = 0.0;

@@ -7,6 +7,12 @@
 // Conditioning (math notes): the equations are formed in coordinates x' = T x with T translating
 // the image centre to 0 and dividing by (width + height) / 2, and K = T^-1 K' is undone after.
 // Every input homography is re-scaled to det = +1 first, so callers may pass any scale.
+//
+// Near-exceptional motion (Section 12: rotations about the principal axis leave the focal length
+// free): the result carries a first-order standard deviation of the focal length, from the
+// sensitivity of the null vector of the system to perturbations (1 / s_i along each right
+// singular vector) and a noise level estimated from the residual s_6. When the focal length is
+// not significantly determined, "focal" (and fx, fy, skew) are listed as unobservable.
 #pragma once
 
 #include <Eigen/Core>
@@ -27,6 +33,13 @@ struct RotatingLinearOptions {
   // sigma_5 / sigma_1 of the 9N x 6 system below this: the solution space is two-dimensional
   // (all rotations about one axis, Section 11), kDegenerateMotion.
   double min_rank_ratio = 1e-9;
+  // The focal length is reported unobservable when its first-order relative standard deviation
+  // (RotatingCalibration::focal_rel_sigma) reaches this. 1/6 is a 3-sigma test of k^2 > 0: the
+  // system determines k^2 (an entry of C), sigma(k^2)/k^2 = 2 sigma(k)/k, and at 1/6 the data
+  // cannot exclude k^2 = 0 (equivalently an infinite focal length, the limit of the Section 12
+  // family K diag(alpha, alpha, 1)) at three standard deviations. It is a significance test, not
+  // an accuracy requirement; callers wanting a given accuracy should read focal_rel_sigma.
+  double max_focal_rel_sigma = 1.0 / 6.0;
 };
 
 struct RotatingCalibration {
@@ -41,12 +54,22 @@ struct RotatingCalibration {
   double condition_number = 0.0;      // s_1 / s_5: how strongly noise is amplified
   // RMS over views of ||K^-1 P_j K - R_j||_F, the departure from an exact conjugate rotation.
   double rotation_residual = 0.0;
+  // First-order relative standard deviation of the focal length, max over k_u and k_v:
+  // sigma_a^2 = sum_{i<6} (g . v_i)^2 / s_i^2 * s_6^2 / (5 M - 5), g the gradient of k with
+  // respect to the unit null vector a, M the number of rotating views. 5 M - 5 is the residual's
+  // degrees of freedom: per view the noise enters eq 4 through the symmetric trace-free part of
+  // K^-1 dP K (5 dimensions) and the fit absorbs 5. It assumes that noise is isotropic in those
+  // dimensions, which a DLT homography is not (its perspective entries are the noisiest), so it
+  // underestimates: over the Table 3 protocol the actual error is about twice this (measured in
+  // docs/geometry.md). 0 on exact data.
+  double focal_rel_sigma = 0.0;
 };
 
 // h_from_ref[j]: x_{j+1} ~ H x_0 in pixels. Errors: kTooFewPoints (fewer than 2 homographies),
 // kInvalidArgument (image size), kNonFinite, kDegenerateInput (a singular homography),
 // kDegenerateMotion (no rotation, or all rotations about one axis), kNotPositiveDefinite (the
-// estimated C has no real Cholesky factor: gross noise or outliers).
+// estimated C has no real Cholesky factor: gross noise or outliers). A near-exceptional motion is
+// an ok result with `unobservable` = {focal, fx, fy, skew} (focal_rel_sigma >= the option).
 Result<RotatingCalibration> CalibrateRotatingLinear(std::span<const Eigen::Matrix3d> h_from_ref,
                                                     const RotatingLinearOptions& options);
 

@@ -70,6 +70,7 @@ TEST(CalibrateRotatingLinear, NominalRandomConfigurationsBothDirections) {
     for (int j = 0; j < n; ++j)
       EXPECT_THAT(r->ref_from_cam[j + 1], EigenNear(orient[j], 1e-9)) << "trial " << trial;
     EXPECT_TRUE(r->unobservable.empty());
+    EXPECT_LT(r->focal_rel_sigma, 1e-8);
     EXPECT_LT(r->singular_value_ratio, 1e-8);
     EXPECT_GE(r->condition_number, 1.0);
 
@@ -130,42 +131,63 @@ TEST(CalibrateRotatingLinear, NumericalStabilityScaleInvariance) {
 // Hartley Table 3 protocol (Section 10.1): 3 views with principal rays within 10 deg of +z
 // and arbitrary roll, 100 points on the sphere each seen by two views or more, 700 x 460,
 // k_u = k_v = 1000, noise 1.0 px on each coordinate, 100 runs, Section 5.2 chaining + Section 6.
-// Paper (Choleski rows): mean k_u 997.6, sigma 24.5. Asserted: the median k_u within 1.5% of
-// 1000, the robust sigma (half the 16-84 percentile range) under 30, and at most 3 runs off by
-// more than 15% or failed. The plain mean/std is printed (see docs/geometry.md: near-exceptional
-// draws, both rotations almost about the principal axis, make it heavy-tailed).
+// Paper (Choleski rows): mean k_u 997.6, sigma 24.5. Statistics over the runs reported ok with the
+// focal length observable; near-exceptional runs (Section 12) are counted. Asserted: the plain
+// mean within 1.5% of 1000, at most 3 runs flagged or failed, none of the rest off by > 15%, the
+// median within 1.5% and the robust sigma under 30. The plain sigma is printed, not asserted: it
+// does not meet the acceptance's 30 (docs/geometry.md, "Known limitations": the Cramer-Rao bound
+// of this protocol is itself about 28-31 RMS).
 TEST(CalibrateRotatingLinear, NoiseStabilityHartleyTable3) {
-  std::vector<double> ku;
-  int failed = 0;
-  for (int run = 0; run < 100; ++run) {
-    const auto config = hartley_experiment::MakeMultiView({}, 1 + run);
-    auto r = hartley_experiment::RunRotatingLinear(config, 1.0);
-    if (!r) {
-      ++failed;
-      continue;
+  const auto st = hartley_experiment::RunTable3(1.0, 1, 100);
+  std::printf("Table 3, noise 1.0: mean k_u %.1f std %.1f (paper 997.6, 24.5) over %d runs; %d "
+              "flagged focal-unobservable, %d failed; median %.1f robust sigma %.1f; %d off by > "
+              "15%%\n",
+              st.mean[0], st.sigma[0], st.ok, st.flagged, st.failed, st.ku_median,
+              st.ku_robust_sigma, st.ku_far);
+  EXPECT_EQ(st.ok + st.flagged + st.failed, 100);
+  EXPECT_LE(st.flagged + st.failed, 3);
+  EXPECT_NEAR(st.mean[0], 1000.0, 15.0);
+  EXPECT_EQ(st.ku_far, 0);
+  EXPECT_NEAR(st.ku_median, 1000.0, 15.0);
+  EXPECT_LT(st.ku_robust_sigma, 30.0);
+}
+
+// Section 12 made quantitative: with every principal ray within 0.2 deg of +z and arbitrary roll,
+// both rotations are nearly about the principal axis and 1 px of noise leaves the focal length
+// undetermined; the method must say so for most draws rather than return a number. (Not all: the
+// first-order sigma underestimates by about 2x, docs/geometry.md. At 1 deg the focal length is
+// still determined to about 10%, and is not expected to be flagged.)
+TEST(CalibrateRotatingLinear, NearExceptionalMotionIsFlagged) {
+  int flagged = 0, total = 0;
+  for (int run = 0; run < 20; ++run) {
+    auto r = hartley_experiment::RunRotatingLinear(
+        hartley_experiment::MakeMultiView({.cone_deg = 0.2}, 1 + run), 1.0);
+    if (!r) continue;  // not positive definite: also no focal length
+    ++total;
+    if (!r->unobservable.empty()) {
+      ++flagged;
+      EXPECT_NE(std::find(r->unobservable.begin(), r->unobservable.end(), "focal"),
+                r->unobservable.end());
+      EXPECT_GE(r->focal_rel_sigma, 1.0 / 6.0);
     }
-    ku.push_back(r->intrinsics.fx);
   }
-  ASSERT_GE(ku.size(), 90u);
-  double sum = 0.0, sum_sq = 0.0;
-  int far = failed;
-  for (double v : ku) {
-    sum += v;
-    sum_sq += v * v;
-    if (std::abs(v - 1000.0) > 150.0) ++far;
+  EXPECT_GE(total, 10);
+  EXPECT_GT(2 * flagged, total) << flagged << " of " << total;
+}
+
+// The uncertainty is first order in the noise: with the same noise directions at half the level
+// it halves, and it vanishes on exact data.
+TEST(CalibrateRotatingLinear, FocalSigmaScalesWithNoise) {
+  for (uint64_t seed : {1u, 2u, 3u}) {
+    const auto config = hartley_experiment::MakeMultiView({}, seed);
+    auto a = hartley_experiment::RunRotatingLinear(config, 0.5);
+    auto b = hartley_experiment::RunRotatingLinear(config, 0.25);
+    auto exact = hartley_experiment::RunRotatingLinear(config, 0.0);
+    ASSERT_TRUE(a && b && exact);
+    EXPECT_NEAR(b->focal_rel_sigma / a->focal_rel_sigma, 0.5, 0.05) << "seed " << seed;
+    EXPECT_LT(exact->focal_rel_sigma, 1e-9);
+    EXPECT_TRUE(exact->unobservable.empty());
   }
-  const double mean = sum / ku.size();
-  const double std_dev = std::sqrt(std::max(0.0, sum_sq / ku.size() - mean * mean));
-  std::sort(ku.begin(), ku.end());
-  const double median = ku[ku.size() / 2];
-  const double robust_sigma =
-      0.5 * (ku[static_cast<size_t>(0.84 * ku.size())] - ku[static_cast<size_t>(0.16 * ku.size())]);
-  std::printf("Table 3, noise 1.0: mean k_u %.1f std %.1f (paper 997.6, 24.5); median %.1f robust "
-              "sigma %.1f; %d of 100 failed or off by > 15%%\n",
-              mean, std_dev, median, robust_sigma, far);
-  EXPECT_NEAR(median, 1000.0, 15.0);
-  EXPECT_LT(robust_sigma, 30.0);
-  EXPECT_LE(far, 3);
 }
 
 TEST(CalibrateRotatingLinear, DegenerateTooFewHomographies) {
