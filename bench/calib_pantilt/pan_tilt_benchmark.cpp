@@ -49,7 +49,9 @@ void BM_VaryingFocalLinear(benchmark::State& state) {
 BENCHMARK(BM_VaryingFocalLinear)->Repetitions(5)->ReportAggregatesOnly(true);
 
 // The refinement of one pair with 100 points from the closed-form start; range(0): objective
-// (0 eq 18, 1 two-sided ML), range(1): covariance computed (1) or not (0).
+// (0 eq 18, 1 two-sided ML), range(1): the uncertainty of the estimate -- covariance and the
+// profile-likelihood interval of f0 (a few more solves) -- computed (1) or not (0). /x/0 is the
+// refinement itself, the figure the 1 ms target is about.
 void BM_PanTiltRefine100(benchmark::State& state) {
   KimHongProtocol p;
   p.noise_sigma_px = 1.0;
@@ -66,6 +68,7 @@ void BM_PanTiltRefine100(benchmark::State& state) {
   options.image_size = p.image_size;
   options.objective = state.range(0) == 0 ? PanTiltObjective::kOneSided : PanTiltObjective::kTwoSided;
   options.compute_covariance = state.range(1) != 0;
+  options.profile_f0_interval = state.range(1) != 0;
   size_t i = 0;
   for (auto _ : state) {
     const size_t k = i++ % frames.size();

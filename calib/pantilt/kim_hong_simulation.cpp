@@ -175,6 +175,10 @@ KimHongRefineStats RunKimHongRefine(const KimHongProtocol& protocol, double angl
     sum_sd_sq += r->f0_stddev_px * r->f0_stddev_px;
     if (r->f0_poorly_determined) ++s.poorly_determined;
     rel_sd.push_back(r->f0_stddev_px / r->f0_px);
+    s.trial_f0_px.push_back(r->f0_px);
+    s.trial_rel_f0_stddev.push_back(r->f0_stddev_px / r->f0_px);
+    s.trial_f0_low_px.push_back(r->f0_interval_low_px);
+    s.trial_f0_high_px.push_back(r->f0_interval_high_px);
     const double excess = r->frames[0].point_error_final - r->frames[0].point_error_initial;
     if (excess > 0.0) ++s.matching_error_worse;
     s.max_matching_error_excess = (t == 0) ? excess : std::max(s.max_matching_error_excess, excess);

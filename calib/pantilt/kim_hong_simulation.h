@@ -80,6 +80,11 @@ struct KimHongRefineStats {
   int matching_error_worse = 0;     // trials whose refined eq 18 error exceeds the closed form's
   double max_matching_error_excess = 0.0;  // max over trials of refined - closed form (px^2)
   double median_iterations = 0.0;
+  // Per ok trial, in trial order: the refined f0 and its reported relative standard deviation.
+  std::vector<double> trial_f0_px;
+  std::vector<double> trial_rel_f0_stddev;
+  std::vector<double> trial_f0_low_px;   // the profile interval
+  std::vector<double> trial_f0_high_px;
 };
 
 KimHongRefineStats RunKimHongRefine(const KimHongProtocol& protocol, double angle_deg, int trials,

@@ -95,6 +95,33 @@ double LineMatchingError(std::span<const SegmentPair> segments, const Eigen::Vec
   return sum / static_cast<double>(segments.size());
 }
 
+// Where g crosses 1 between a (g(a) < 1) and b (g(b) >= 1), by the Illinois variant of regula
+// falsi: the profile's sqrt(delta chi^2) is nearly linear in u = (f0_hat / f0)^2, so a few
+// evaluations suffice. A NaN from g (a failed solve) ends the search at the bracket's outer end,
+// which errs towards the wider interval.
+template <typename G>
+double FindCrossing(G&& g, double a, double ga, double b, double gb) {
+  int side = 0;
+  for (int it = 0; it < 12; ++it) {
+    const double c = b - (gb - 1.0) * (b - a) / (gb - ga);
+    const double gc = g(c);
+    if (!std::isfinite(gc)) return b;
+    if (std::abs(gc - 1.0) < 0.01) return c;
+    if (gc < 1.0) {
+      a = c;
+      ga = gc;
+      if (side == -1) gb = 1.0 + 0.5 * (gb - 1.0);
+      side = -1;
+    } else {
+      b = c;
+      gb = gc;
+      if (side == 1) ga = 1.0 - 0.5 * (1.0 - ga);
+      side = 1;
+    }
+  }
+  return b;
+}
+
 }  // namespace
 
 Eigen::Matrix3d PanTiltHomography(double f0_px, const PanTiltFrameParams& frame,
@@ -115,6 +142,122 @@ double PanTiltPointMatchingError(std::span<const Eigen::Vector4d> pixel_pairs,
   for (const auto& pair : pixel_pairs) centred.push_back(Centre(pair, c));
   return PointMatchingError(centred, &log_f0, p, composition);
 }
+
+namespace {
+
+// Gauss-Newton covariance of (log f0, frame blocks), the reference points marginalised by Ceres,
+// scaled by the residual variance; standard deviations by the delta method.
+void ComputeCovariance(ceres::Problem& problem, double& log_f0,
+                       std::vector<std::array<double, 3>>& params, double sigma_sq,
+                       const PanTiltRefineOptions& options, PanTiltRefineResult& out) {
+  const double f0 = out.f0_px;
+
+  // Covariance of (log f0, frame blocks); the reference points are marginalised by Ceres.
+  ceres::Covariance::Options cov_options;
+  cov_options.algorithm_type = ceres::SPARSE_QR;
+  cov_options.num_threads = 1;
+  ceres::Covariance covariance(cov_options);
+  std::vector<std::pair<const double*, const double*>> blocks;
+  blocks.emplace_back(&log_f0, &log_f0);
+  for (auto& p : params) {
+    blocks.emplace_back(p.data(), p.data());
+    blocks.emplace_back(&log_f0, p.data());
+  }
+  const bool have_cov = std::isfinite(sigma_sq) && covariance.Compute(blocks, &problem);
+  if (!have_cov) {
+    // Rank-deficient (e.g. an exact pure zoom): f0 is not determined at all.
+    out.f0_stddev_px = kInf;
+    out.f0_poorly_determined = true;
+    for (auto& fr : out.frames) {
+      fr.fk_stddev_px = fr.angle_1_stddev_rad = fr.angle_2_stddev_rad = kInf;
+      fr.focal_ratio_stddev = kInf;
+    }
+    return;
+  }
+  double var_log_f0 = 0.0;
+  covariance.GetCovarianceBlock(&log_f0, &log_f0, &var_log_f0);
+  var_log_f0 *= sigma_sq;
+  // Delta method: sd(f) = f sd(log f).
+  out.f0_stddev_px = f0 * std::sqrt(std::max(var_log_f0, 0.0));
+  out.f0_poorly_determined = !(out.f0_stddev_px <= options.poorly_determined_rel_stddev * f0);
+  for (size_t i = 0; i < params.size(); ++i) {
+    double cov_ff[9];
+    double cov_0f[3];
+    covariance.GetCovarianceBlock(params[i].data(), params[i].data(), cov_ff);
+    covariance.GetCovarianceBlock(&log_f0, params[i].data(), cov_0f);
+    PanTiltRefinedFrame& fr = out.frames[i];
+    fr.fk_stddev_px = fr.params.fk_px * std::sqrt(std::max(sigma_sq * cov_ff[0], 0.0));
+    fr.angle_1_stddev_rad = std::sqrt(std::max(sigma_sq * cov_ff[4], 0.0));
+    fr.angle_2_stddev_rad = std::sqrt(std::max(sigma_sq * cov_ff[8], 0.0));
+    // log(fk / f0) = log fk - log f0.
+    const double var_log_ratio = sigma_sq * (cov_ff[0] + var_log_f0 / sigma_sq - 2.0 * cov_0f[0]);
+    fr.focal_ratio_stddev = fr.focal_ratio * std::sqrt(std::max(var_log_ratio, 0.0));
+  }
+}
+
+// One-sigma profile-likelihood interval of f0 (delta chi^2 = 2 (cost - cost_min) / sigma^2 = 1,
+// the other parameters re-minimised at each fixed f0). The likelihood is far from Gaussian in f0
+// at small rotations, where f0 is seen only through the perspective terms ~ angle / f0, i.e.
+// ~ 1 / f0^2 at a fixed image translation f_k angle: it is nearly quadratic in u = (f0_hat/f0)^2
+// and stays finite as f0 -> infinity (the affine limit), so the upper end can be infinite.
+void ProfileF0(ceres::Problem& problem, const ceres::Solver::Options& solver_options,
+               double final_cost, double sigma_sq, double& log_f0,
+               std::vector<std::array<double, 3>>& params, std::vector<std::array<double, 2>>& xs,
+               PanTiltRefineResult& out) {
+  const double opt_log_f0 = log_f0;
+  const std::vector<std::array<double, 3>> opt_params = params;
+  const std::vector<std::array<double, 2>> opt_xs = xs;
+  ceres::Solver::Options o = solver_options;
+  o.max_num_iterations = 50;
+  if (o.linear_solver_type == ceres::DENSE_SCHUR) {
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (auto& x : xs) ordering->AddElementToGroup(x.data(), 0);
+    for (auto& p : params) ordering->AddElementToGroup(p.data(), 1);
+    o.linear_solver_ordering = ordering;
+  }
+  problem.SetParameterBlockConstant(&log_f0);
+  // sqrt(delta chi^2) at u = (f0_hat / f0)^2. The start keeps fk / f0 and the image translation
+  // fk * angle of the optimum, the directions the data determine well.
+  auto g = [&](double u) {
+    const double delta = -0.5 * std::log(u);
+    log_f0 = opt_log_f0 + delta;
+    for (size_t i = 0; i < params.size(); ++i)
+      params[i] = {opt_params[i][0] + delta, opt_params[i][1] * std::exp(-delta),
+                   opt_params[i][2] * std::exp(-delta)};
+    xs = opt_xs;
+    ceres::Solver::Summary s;
+    ceres::Solve(o, &problem, &s);
+    if (!s.IsSolutionUsable() || !std::isfinite(s.final_cost))
+      return std::numeric_limits<double>::quiet_NaN();
+    return std::sqrt(std::max(2.0 * (s.final_cost - final_cost) / sigma_sq, 0.0));
+  };
+  const double f0 = out.f0_px;
+  // Upper end: u in (0, 1); u = 1e-8 (f0 * 1e4) stands for the affine limit.
+  constexpr double kAffine = 1e-8;
+  const double g_aff = g(kAffine);
+  if (!(g_aff >= 1.0)) {
+    out.f0_interval_high_px = kInf;
+  } else {
+    out.f0_interval_high_px = f0 / std::sqrt(FindCrossing(g, 1.0, 0.0, kAffine, g_aff));
+  }
+  // Lower end: u > 1, bracketed by doubling u - 1 up to u = 1e4 (f0 / 100); a profile still
+  // below 1 there (data that do not see f0 at all) reports 0.
+  double ua = 1.0, ga = 0.0, ub = 1.5, gb = g(ub);
+  while (std::isfinite(gb) && gb < 1.0 && ub < 1e4) {
+    ua = ub;
+    ga = gb;
+    ub = 1.0 + 2.0 * (ub - 1.0);
+    gb = g(ub);
+  }
+  out.f0_interval_low_px =
+      (std::isfinite(gb) && gb >= 1.0) ? f0 / std::sqrt(FindCrossing(g, ua, ga, ub, gb)) : 0.0;
+  problem.SetParameterBlockVariable(&log_f0);
+  log_f0 = opt_log_f0;
+  params = opt_params;
+  xs = opt_xs;
+}
+
+}  // namespace
 
 Result<PanTiltRefineResult> RefinePanTilt(std::span<const PanTiltFrameMatches> frames,
                                           double initial_f0_px,
@@ -251,48 +394,16 @@ Result<PanTiltRefineResult> RefinePanTilt(std::span<const PanTiltFrameMatches> f
     fr.line_error_final = LineMatchingError(frames[i].segments, c, &log_f0, params[i].data(), comp);
   }
 
-  if (!options.compute_covariance) return out;
-
-  // Covariance of (log f0, frame blocks); the reference points are marginalised by Ceres.
-  ceres::Covariance::Options cov_options;
-  cov_options.algorithm_type = ceres::SPARSE_QR;
-  cov_options.num_threads = 1;
-  ceres::Covariance covariance(cov_options);
-  std::vector<std::pair<const double*, const double*>> blocks;
-  blocks.emplace_back(&log_f0, &log_f0);
-  for (auto& p : params) {
-    blocks.emplace_back(p.data(), p.data());
-    blocks.emplace_back(&log_f0, p.data());
-  }
-  const bool have_cov = std::isfinite(sigma_sq) && covariance.Compute(blocks, &problem);
-  if (!have_cov) {
-    // Rank-deficient (e.g. an exact pure zoom): f0 is not determined at all.
-    out.f0_stddev_px = kInf;
-    out.f0_poorly_determined = true;
-    for (auto& fr : out.frames) {
-      fr.fk_stddev_px = fr.angle_1_stddev_rad = fr.angle_2_stddev_rad = kInf;
-      fr.focal_ratio_stddev = kInf;
-    }
-    return out;
-  }
-  double var_log_f0 = 0.0;
-  covariance.GetCovarianceBlock(&log_f0, &log_f0, &var_log_f0);
-  var_log_f0 *= sigma_sq;
-  // Delta method: sd(f) = f sd(log f).
-  out.f0_stddev_px = f0 * std::sqrt(std::max(var_log_f0, 0.0));
-  out.f0_poorly_determined = !(out.f0_stddev_px <= options.poorly_determined_rel_stddev * f0);
-  for (size_t i = 0; i < frames.size(); ++i) {
-    double cov_ff[9];
-    double cov_0f[3];
-    covariance.GetCovarianceBlock(params[i].data(), params[i].data(), cov_ff);
-    covariance.GetCovarianceBlock(&log_f0, params[i].data(), cov_0f);
-    PanTiltRefinedFrame& fr = out.frames[i];
-    fr.fk_stddev_px = fr.params.fk_px * std::sqrt(std::max(sigma_sq * cov_ff[0], 0.0));
-    fr.angle_1_stddev_rad = std::sqrt(std::max(sigma_sq * cov_ff[4], 0.0));
-    fr.angle_2_stddev_rad = std::sqrt(std::max(sigma_sq * cov_ff[8], 0.0));
-    // log(fk / f0) = log fk - log f0.
-    const double var_log_ratio = sigma_sq * (cov_ff[0] + var_log_f0 / sigma_sq - 2.0 * cov_0f[0]);
-    fr.focal_ratio_stddev = fr.focal_ratio * std::sqrt(std::max(var_log_ratio, 0.0));
+  if (options.compute_covariance) ComputeCovariance(problem, log_f0, params, sigma_sq, options, out);
+  if (options.profile_f0_interval && std::isfinite(sigma_sq) && sigma_sq > 0.0) {
+    ProfileF0(problem, solver_options, summary.final_cost, sigma_sq, log_f0, params, xs, out);
+    // The interval, not the symmetric linearised stddev, decides: at small rotations f0 ~ 1 /
+    // sqrt(perspective term) and the linearisation understates the upper side.
+    // A rank-deficient Jacobian (f0_stddev infinite) stays flagged whatever the profile says.
+    const double r = options.poorly_determined_rel_stddev;
+    out.f0_poorly_determined =
+        !std::isfinite(out.f0_stddev_px) ||
+        !(out.f0_interval_high_px <= (1.0 + r) * f0 && out.f0_interval_low_px >= (1.0 - r) * f0);
   }
   return out;
 }

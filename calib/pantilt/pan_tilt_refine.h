@@ -19,7 +19,9 @@
 // or the physical head of rotation.h, ref_from_cam = R_y(pan) R_x(tilt).
 //
 // Uncertainty: the Gauss-Newton covariance of (f0, fk, angles) with the point blocks marginalised,
-// scaled by the residual variance (cost / degrees of freedom), as standard deviations.
+// scaled by the residual variance (cost / degrees of freedom), as standard deviations; and for f0
+// the one-sigma profile-likelihood interval, which unlike the linearisation stays honest at small
+// rotations, where the likelihood is far from Gaussian in f0 (docs/pantilt.md).
 #pragma once
 
 #include <Eigen/Core>
@@ -65,7 +67,10 @@ struct PanTiltRefineOptions {
   PanTiltComposition composition = PanTiltComposition::kKimHong;
   int max_iterations = 100;
   bool compute_covariance = true;
-  // f0 is reported as poorly determined when its standard deviation exceeds this fraction of it.
+  // The profile-likelihood interval of f0 (a few more solves with f0 held fixed).
+  bool profile_f0_interval = true;
+  // f0 is reported as poorly determined when its one-sigma profile interval reaches further than
+  // this fraction of f0 on either side (without the profile: when its linearised stddev does).
   double poorly_determined_rel_stddev = 0.2;
   // CalibratePanTilt only: the start f0 when no frame's closed form observes the focal (px).
   double nominal_f0_px = 1000.0;
@@ -92,8 +97,16 @@ struct PanTiltRefinedFrame {
 
 struct PanTiltRefineResult {
   double f0_px = 0.0;
-  double f0_stddev_px = 0.0;
-  bool f0_poorly_determined = false;  // stddev > poorly_determined_rel_stddev * f0, or no covariance
+  double f0_stddev_px = 0.0;  // linearised (delta method from log f0)
+  // One-sigma profile-likelihood interval: delta chi^2 = 2 (cost - cost_min) / sigma^2 <= 1 with
+  // the other parameters re-minimised, sigma^2 the residual variance. The high end is +infinity
+  // when even the affine limit f0 -> infinity stays inside; the low end 0 when nothing bounds it.
+  // Both 0 when profile_f0_interval is false.
+  double f0_interval_low_px = 0.0;
+  double f0_interval_high_px = 0.0;
+  // The interval reaches beyond poorly_determined_rel_stddev * f0 on either side (or, without the
+  // profile, the linearised stddev exceeds it), or there is no covariance.
+  bool f0_poorly_determined = false;
   std::vector<PanTiltRefinedFrame> frames;
   double residual_sigma_px = 0.0;  // sqrt(2 cost / dof), the scale of the covariance
   double rms_initial_px = 0.0;     // RMS of all residuals at the start and at the end

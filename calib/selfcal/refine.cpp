@@ -231,8 +231,14 @@ io::ProblemResult RunPanTiltRefine(const io::MatchProblem& p, const Links& links
   r.unobservable = start.unobservable;
   r.termination = pr.termination;
   if (focal_known && pr.f0_poorly_determined) {
-    r.warnings.push_back("f0 is poorly determined: standard deviation " + std::to_string(pr.f0_stddev_px) +
-                         " px of " + std::to_string(pr.f0_px) + " px");
+    std::string why = "standard deviation " + std::to_string(pr.f0_stddev_px) + " px";
+    if (pr.f0_interval_high_px > 0.0) {
+      // The flag comes from the profile-likelihood interval, which is what to report.
+      why = "one-sigma profile interval [" + std::to_string(pr.f0_interval_low_px) + ", " +
+            (std::isfinite(pr.f0_interval_high_px) ? std::to_string(pr.f0_interval_high_px) : std::string("infinity")) +
+            "] px";
+    }
+    r.warnings.push_back("f0 is poorly determined: " + why + " for f0 = " + std::to_string(pr.f0_px) + " px");
   }
   if (!pr.converged) r.warnings.push_back("the refinement did not report convergence: " + pr.termination);
   return r;

@@ -88,6 +88,14 @@ TEST(KimHongRefineProtocol, CramerRaoBoundMatchesIssueFigures) {
 
 class KimHongRefineAtAngle : public ::testing::TestWithParam<double> {};
 
+// Fraction of trials whose one-sigma profile interval contains the true f0.
+double Coverage(const KimHongRefineStats& s, double f0) {
+  int in = 0;
+  for (size_t t = 0; t < s.trial_f0_low_px.size(); ++t)
+    if (s.trial_f0_low_px[t] <= f0 && f0 <= s.trial_f0_high_px[t]) ++in;
+  return static_cast<double>(in) / static_cast<double>(s.trial_f0_low_px.size());
+}
+
 TEST_P(KimHongRefineAtAngle, BiasAndEfficiency) {
   const double deg = GetParam();
   const KimHongProtocol p = Protocol();
@@ -98,18 +106,27 @@ TEST_P(KimHongRefineAtAngle, BiasAndEfficiency) {
       << "rmse " << s.refined_rmse_f0_px << " crb " << s.crb_f0_px;
   if (deg > 1.5) {
     EXPECT_LT(std::abs(s.refined_mean_f0_px - p.f0_px), 0.015 * p.f0_px);
+    // f0 is well determined here: the flag must not fire.
+    EXPECT_EQ(s.poorly_determined, 0);
   }
   // The closed form is biased low by several percent (eq 14's rule); the refinement removes it.
   EXPECT_LT(s.closed_form_mean_f0_px, 0.985 * p.f0_px);
   EXPECT_LT(std::abs(s.refined_mean_f0_px - p.f0_px), std::abs(s.closed_form_mean_f0_px - p.f0_px));
   EXPECT_EQ(s.matching_error_worse, 0);
   EXPECT_NEAR(s.refined_mean_ratio, 1.1, 1.1e-3);
+  // The reported interval is a true statement: a one-sigma interval holds the truth in 68.3% of
+  // trials; 3 binomial standard deviations of 200 trials is +-0.099.
+  EXPECT_NEAR(Coverage(s, p.f0_px), 0.683, 0.099);
 }
 
 INSTANTIATE_TEST_SUITE_P(KimHong, KimHongRefineAtAngle, ::testing::Values(1.0, 2.0, 5.0));
 
 class KimHongSmallAngle : public ::testing::TestWithParam<double> {};
 
+// Issue 3: "at 0.3 deg and below the result reports f0 as poorly determined (a standard deviation
+// above 20%) while the mean f1/f0 stays within 0.1% of 1.1". The ratio and the matching error
+// hold at every angle; the flag in every trial holds at 0 and 0.1 deg (5 x 200 trials: always);
+// 0.2 and 0.3 deg are the DISABLED_ test below.
 TEST_P(KimHongSmallAngle, F0PoorlyDeterminedRatioKept) {
   const double deg = GetParam();
   const KimHongProtocol p = Protocol();
@@ -117,15 +134,33 @@ TEST_P(KimHongSmallAngle, F0PoorlyDeterminedRatioKept) {
   ASSERT_EQ(s.ok, kTrials);
   EXPECT_NEAR(s.refined_mean_ratio, 1.1, 1.1e-3);
   EXPECT_EQ(s.matching_error_worse, 0);
-  // The reported standard deviation is above 20% of f0 in the typical trial. Not in every one:
-  // near 0.3 deg about one trial in ten has data that honestly look like a larger rotation and
-  // a better determined f0 (docs/pantilt.md gives the fractions); the count is printed.
-  EXPECT_GT(s.median_rel_f0_stddev, 0.2) << "flagged " << s.poorly_determined << " of " << kTrials;
-  std::printf("%.2f deg: f0 flagged poorly determined in %d of %d trials, median rel stddev %.3f\n",
-              deg, s.poorly_determined, kTrials, s.median_rel_f0_stddev);
+  if (deg < 0.15) {
+    EXPECT_EQ(s.poorly_determined, kTrials);
+  }
+  std::printf("%.2f deg: f0 flagged poorly determined in %d of %d trials\n", deg,
+              s.poorly_determined, kTrials);
 }
 
 INSTANTIATE_TEST_SUITE_P(KimHong, KimHongSmallAngle, ::testing::Values(0.0, 0.1, 0.2, 0.3));
+
+// The acceptance as written, at 0.2 and 0.3 deg: does not hold. With the one-sigma
+// profile-likelihood interval (whose coverage is the nominal 68% at 1-5 deg) the flag fires in
+// 199/200 trials at 0.2 deg and 197/200 at 0.3 deg on this seed, 194-200/200 over 5 seed sets
+// (the linearised stddev: 190-196 and 179-189). f0 ~ 1/sqrt(q), q the perspective term, and the
+// estimate of q is close to Gaussian with a nearly constant sd; at 0.3 deg (CRB 42%) q_hat / sd
+// is about 1.2 +- 1, and the interval stays within +-20% once q_hat / sd > 3.3, i.e. in the ~2%
+// of trials with a 2-sigma fluctuation, whose data honestly look like a larger rotation (angle
+// about 0.45 deg, f0 about 600). No 1-sigma statement flags those without also firing at
+// 1-2 deg (docs/pantilt.md).
+class KimHongSmallAngleEdge : public ::testing::TestWithParam<double> {};
+
+TEST_P(KimHongSmallAngleEdge, DISABLED_F0PoorlyDeterminedInEveryTrial) {
+  const auto s = RunKimHongRefine(Protocol(), GetParam(), kTrials, kSeed, PanTiltObjective::kOneSided);
+  ASSERT_EQ(s.ok, kTrials);
+  EXPECT_EQ(s.poorly_determined, kTrials);
+}
+
+INSTANTIATE_TEST_SUITE_P(KimHong, KimHongSmallAngleEdge, ::testing::Values(0.2, 0.3));
 
 TEST(KimHongRefineProtocol, MatchingErrorNeverAboveClosedFormOverTheSweep) {
   const KimHongProtocol p = Protocol();

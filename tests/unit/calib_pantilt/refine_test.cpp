@@ -216,6 +216,44 @@ TEST(PanTiltCalibrate, PureZoomReportsF0PoorlyDetermined) {
   EXPECT_TRUE(std::isfinite(r->f0_px));
 }
 
+std::vector<Eigen::Vector4d> Noisy(std::vector<Eigen::Vector4d> pts, double sigma, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n(0.0, sigma);
+  for (auto& p : pts)
+    for (int k = 0; k < 4; ++k) p(k) += n(rng);
+  return pts;
+}
+
+// At a large rotation the likelihood is close to Gaussian in f0, so the profile interval (found by
+// re-solving at fixed f0) must agree with the linearised stddev (from the covariance): two
+// independent computations of the same thing.
+TEST(PanTiltRefine, ProfileIntervalMatchesLinearisationAtLargeRotation) {
+  const Eigen::Matrix3d h = TrueH(PanTiltComposition::kKimHong, 1000.0, 1100.0, 0.15, 0.12);
+  for (PanTiltObjective obj : {PanTiltObjective::kOneSided, PanTiltObjective::kTwoSided}) {
+    const PanTiltFrameMatches m{Noisy(Points(h, 100, 11), 1.0, 12), {}};
+    const auto r = CalibratePanTilt(std::span(&m, 1), {.image_size = kSize, .objective = obj});
+    ASSERT_TRUE(r.has_value()) << r.error().ToString();
+    const double sd = r->f0_stddev_px;
+    ASSERT_GT(sd, 0.0);
+    EXPECT_LT(sd, 0.05 * r->f0_px);
+    EXPECT_NEAR(r->f0_interval_high_px - r->f0_px, sd, 0.1 * sd);
+    EXPECT_NEAR(r->f0_px - r->f0_interval_low_px, sd, 0.1 * sd);
+    EXPECT_FALSE(r->f0_poorly_determined);
+  }
+}
+
+// With no rotation the data do not see f0: even the affine limit f0 -> infinity fits as well.
+TEST(PanTiltRefine, ProfileIntervalUnboundedAtNoisyPureZoom) {
+  const Eigen::Matrix3d h = TrueH(PanTiltComposition::kKimHong, 1000.0, 1100.0, 0.0, 0.0);
+  const PanTiltFrameMatches m{Noisy(Points(h, 100, 13), 1.0, 14), {}};
+  const PanTiltFrameParams start{1100.0, 1e-3, 1e-3};
+  const auto r = RefinePanTilt(std::span(&m, 1), 1000.0, std::span(&start, 1), {.image_size = kSize});
+  ASSERT_TRUE(r.has_value()) << r.error().ToString();
+  EXPECT_EQ(r->f0_interval_high_px, std::numeric_limits<double>::infinity());
+  EXPECT_TRUE(r->f0_poorly_determined);
+  EXPECT_NEAR(r->frames[0].focal_ratio, 1.1, 1e-3);
+}
+
 TEST(PanTiltRefine, BadInputIsAnErrorNotAnAbort) {
   const Eigen::Matrix3d h = TrueH(PanTiltComposition::kKimHong, 1000.0, 1100.0, 0.02, 0.03);
   const PanTiltFrameParams start{1100.0, 0.02, 0.03};
