@@ -131,6 +131,7 @@ int main(int argc, char** argv) {
   }
   std::vector<double> det, det_c, mat, mat_c, hom, hom_c, sol, sol_c, tot, tot_c, cv_w, cv_c;
   double our_focal = 0.0, our_angle = 0.0, cv_focal = 0.0, cv_angle = 0.0;
+  int pairs_tried = 0, pairs_ok = 0, tracks = 0, observations = 0, iterations = 0;
   bool cv_ok = true;
   for (int rep = 0; rep < reps; ++rep) {
     const double w0 = Wall(), c0 = Cpu();
@@ -146,6 +147,12 @@ int main(int argc, char** argv) {
     sol.push_back(r->timing.solve_s), sol_c.push_back(r->timing.solve_cpu_s);
     tot.push_back(w1 - w0), tot_c.push_back(c1 - c0);
     our_focal = r->bundle.intrinsics[0].fx;
+    pairs_tried = static_cast<int>(r->pairs.size());
+    pairs_ok = static_cast<int>(std::count_if(r->pairs.begin(), r->pairs.end(),
+                                              [](const ImagePairReport& p) { return p.status == vision::PairStatus::kOk; }));
+    tracks = r->num_tracks;
+    observations = r->num_observations;
+    iterations = r->bundle.iterations;
     our_angle = 0.0;
     for (size_t b = 0; b < r->bundle_frames.size(); ++b)
       our_angle = std::max(our_angle, AngleErrorDeg(r->bundle.frames[b].ref_from_cam, set->truth[r->bundle_frames[b]].ref_from_cam));
@@ -157,6 +164,8 @@ int main(int argc, char** argv) {
   const double f_true = s.intrinsics.fx;
   std::printf("9-frame 640x480 pan-tilt set, f = %.0f px, k1 = %.2f, noise sigma 2; medians of %d runs\n\n", f_true,
               s.distortion.coeffs[0], reps);
+  std::printf("pairs matched %d (%d registered), %d tracks, %d observations, %d bundle iterations\n\n",
+              pairs_tried, pairs_ok, tracks, observations, iterations);
   std::printf("%-34s %10s %10s\n", "stage (ours)", "wall s", "cpu s");
   std::printf("%-34s %10.4f %10.4f\n", "detect (SIFT)", Median(det), Median(det_c));
   std::printf("%-34s %10.4f %10.4f\n", "match", Median(mat), Median(mat_c));

@@ -5,6 +5,8 @@
 // derivatives with ceres::GradientChecker.
 #pragma once
 
+#include <utility>
+
 #include <ceres/ceres.h>
 
 #include <Eigen/Core>
@@ -123,6 +125,37 @@ struct ReprojectionCostPanTilt {
   double r2_;
   Eigen::Vector2d observed_;
 };
+
+// A reprojection residual without the shared-intrinsics block, for problems in which no
+// intrinsic is shared between zoom groups (IntrinsicsLayout::from_shared all false, e.g. one
+// group): the unused block would still widen every autodiff jet by five derivatives, a quarter
+// of the Jacobian evaluation. Blocks as Cost's minus shared_k.
+template <class Cost>
+struct WithoutSharedIntrinsics {
+  explicit WithoutSharedIntrinsics(Cost cost) : cost_(std::move(cost)) {}
+
+  template <typename T>
+  bool operator()(const T* group_k, const T* dist, const T* rotation, const T* ray, T* residual) const {
+    // shared_k is never read when nothing is shared; group_k stands in for the pointer.
+    return cost_(group_k, group_k, dist, rotation, ray, residual);
+  }
+
+  Cost cost_;
+};
+
+inline ceres::CostFunction* CreateGeneralUnshared(const IntrinsicsLayout& layout, DistortionModel model,
+                                                  double r2, const Eigen::Vector2d& observed) {
+  using F = WithoutSharedIntrinsics<ReprojectionCostGeneral>;
+  return new ceres::AutoDiffCostFunction<F, 2, 5, kMaxDistortionCoeffs, 4, 3>(
+      new F(ReprojectionCostGeneral(layout, model, r2, observed)));
+}
+
+inline ceres::CostFunction* CreatePanTiltUnshared(const IntrinsicsLayout& layout, DistortionModel model,
+                                                  double r2, const Eigen::Vector2d& observed) {
+  using F = WithoutSharedIntrinsics<ReprojectionCostPanTilt>;
+  return new ceres::AutoDiffCostFunction<F, 2, 5, kMaxDistortionCoeffs, 2, 3>(
+      new F(ReprojectionCostPanTilt(layout, model, r2, observed)));
+}
 
 template <typename T>
 T WrapAngle(const T& a) {

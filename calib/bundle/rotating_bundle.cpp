@@ -397,14 +397,22 @@ Result<void> BundleBuilder::BuildProblem(bool robust_priors) {
 
   for (const auto& ob : p_.observations) {
     const int g = p_.frames[ob.frame].zoom_group;
-    ceres::CostFunction* cost =
-        general ? bundle_internal::ReprojectionCostGeneral::Create(layout_, dist_init_[g].model, dist_init_[g].r2, ob.pixel)
-                : bundle_internal::ReprojectionCostPanTilt::Create(layout_, dist_init_[g].model, dist_init_[g].r2, ob.pixel);
     ceres::LossFunction* loss = nullptr;
     if (o_.loss == BundleLoss::kHuber) loss = new ceres::HuberLoss(o_.loss_scale_px);
     if (o_.loss == BundleLoss::kCauchy) loss = new ceres::CauchyLoss(o_.loss_scale_px);
-    pr.AddResidualBlock(cost, loss, group_k_[g].data(), shared_k_.data(), dist_[g].data(),
-                        rot_[ob.frame].data(), rays_[ob.point].data());
+    const auto model = dist_init_[g].model;
+    const double r2 = dist_init_[g].r2;
+    if (any_shared_) {
+      ceres::CostFunction* cost = general ? bundle_internal::ReprojectionCostGeneral::Create(layout_, model, r2, ob.pixel)
+                                          : bundle_internal::ReprojectionCostPanTilt::Create(layout_, model, r2, ob.pixel);
+      pr.AddResidualBlock(cost, loss, group_k_[g].data(), shared_k_.data(), dist_[g].data(),
+                          rot_[ob.frame].data(), rays_[ob.point].data());
+    } else {
+      ceres::CostFunction* cost = general ? bundle_internal::CreateGeneralUnshared(layout_, model, r2, ob.pixel)
+                                          : bundle_internal::CreatePanTiltUnshared(layout_, model, r2, ob.pixel);
+      pr.AddResidualBlock(cost, loss, group_k_[g].data(), dist_[g].data(), rot_[ob.frame].data(),
+                          rays_[ob.point].data());
+    }
     num_reprojection_residuals_ += 2;
   }
   if (use_priors_) {

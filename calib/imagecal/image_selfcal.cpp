@@ -4,10 +4,13 @@
 
 #include <Eigen/SVD>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <mutex>
 #include <numeric>
+#include <thread>
 #include <time.h>
 
 #include "calib/core/rotation.h"
@@ -85,6 +88,131 @@ struct Registered {
   std::vector<vision::Match> inlier_matches;  // index0 into a, index1 into b
 };
 
+
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// Runs body(0 .. n-1) on up to `threads` threads (the caller's among them). body must not throw.
+template <class Body>
+void ParallelFor(int n, int threads, Body&& body) {
+  std::atomic<int> next{0};
+  auto work = [&] {
+    for (int i = next++; i < n; i = next++) body(i);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::min(threads, n); ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+}
+
+struct PairTask {
+  int a = 0, b = 0;
+  std::optional<Eigen::Matrix3d> predicted;  // x_b ~ P x_a from the orientations placed so far
+};
+
+struct PairOutcome {
+  ImagePairReport report;
+  std::optional<Registered> registered;
+  double match_cpu_s = 0.0, homography_cpu_s = 0.0;  // this thread's CPU time
+};
+
+struct PairContext {
+  const std::vector<vision::Features>& features;
+  const std::vector<vision::Features>& coarse;  // empty when two-stage matching is off
+  const ImageSelfCalOptions& options;
+  const vision::RobustHomographyOptions& robust;
+};
+
+// Matches: with two-stage matching, the strongest features first (brute force), a homography
+// from them, then every feature guided by it; the full brute-force match when the coarse stage
+// finds no usable homography, so that a bad pair gets its verdict from all the evidence.
+Result<std::vector<vision::Match>> MatchPair(const PairContext& c, int a, int b) {
+  const auto& fa = c.features[a];
+  const auto& fb = c.features[b];
+  const ImageSelfCalOptions& o = c.options;
+  // With moving objects expected (the vote on), every feature is matched by brute force: the
+  // coarse subset can be dominated by a textured mover, and the guided stage then keeps only
+  // the mover's matches (measured: focal errors of 1.1-1.6% instead of < 0.25% on the
+  // moving-object sets).
+  if (o.coarse_features > 0 && !(o.vote_tolerance_deg > 0) && fa.points.size() > static_cast<size_t>(o.coarse_features) / 2 &&
+      fb.points.size() > static_cast<size_t>(o.coarse_features) / 2) {
+    auto m = vision::MatchFeatures(c.coarse[a], c.coarse[b], o.match);
+    if (!m) return std::unexpected(m.error());
+    const auto rows = vision::MatchRows(c.coarse[a], c.coarse[b], *m);
+    if (rows.size() >= 4) {
+      auto h = vision::EstimateRobustHomography(rows, c.robust);
+      if (!h) return std::unexpected(h.error());
+      if (h->IsUsable()) {
+        // Never narrower than what the final robust fit would accept as an inlier.
+        const double radius = std::max(o.guided_radius_px, 2.0 * c.robust.lmeds_reject_factor * h->median_error_px);
+        return vision::MatchFeaturesGuided(fa, fb, h->h_1_from_0, radius, o.match);
+      }
+    }
+  }
+  return vision::MatchFeatures(fa, fb, o.match);
+}
+
+// A moving object seen in both frames is a second, coherent homography: a registration whose
+// inliers the predicted homography misses by more than max_chain_disagreement_px (median) is
+// flagged instead of used.
+Result<PairOutcome> RegisterOnePair(const PairContext& c, const PairTask& task) {
+  const int a = task.a, b = task.b;
+  const auto& fa = c.features[a];
+  const auto& fb = c.features[b];
+  PairOutcome out;
+  ImagePairReport& rep = out.report;
+  rep.from = a;
+  rep.to = b;
+  const double t0 = ThreadCpuSeconds();
+  auto m = MatchPair(c, a, b);
+  if (!m) return std::unexpected(m.error());
+  const auto rows = vision::MatchRows(fa, fb, *m);
+  const double t1 = ThreadCpuSeconds();
+  out.match_cpu_s = t1 - t0;
+  rep.matches = static_cast<int>(rows.size());
+  if (fa.points.size() < 4 || fb.points.size() < 4) {
+    rep.status = vision::PairStatus::kNoFeatures;
+    rep.reason = "a frame has fewer than 4 features (textureless?)";
+  } else if (rows.size() < 4) {
+    rep.status = vision::PairStatus::kTooFewMatches;
+    rep.reason = "only " + std::to_string(rows.size()) + " matches";
+  } else {
+    auto h = vision::EstimateRobustHomography(rows, c.robust);
+    if (!h) return std::unexpected(h.error());
+    rep.status = h->status;
+    rep.reason = h->reason;
+    rep.inliers = h->num_inliers;
+    rep.quality = h->quality;
+    if (h->IsUsable() && task.predicted) {
+      std::vector<double> miss;
+      for (size_t k = 0; k < rows.size(); ++k) {
+        if (!h->inlier_mask[k]) continue;
+        const Eigen::Vector3d q = *task.predicted * Eigen::Vector3d(rows[k](0), rows[k](1), 1.0);
+        miss.push_back(q.z() > 0 ? std::hypot(q.x() / q.z() - rows[k](2), q.y() / q.z() - rows[k](3)) : 1e9);
+      }
+      const double med = miss.empty() ? 0.0 : Median(miss);
+      if (med > c.options.max_chain_disagreement_px) {
+        rep.status = vision::PairStatus::kNoConsensus;
+        rep.reason = "the homography disagrees with the orientations chained through the reference by " +
+                     std::to_string(med) + " px (median over its inliers): a moving object?";
+      }
+    }
+    if (h->IsUsable() && rep.status == vision::PairStatus::kOk) {
+      Registered r{a, b, *h, {}};
+      for (size_t k = 0; k < m->size(); ++k)
+        if (h->inlier_mask[k]) r.inlier_matches.push_back((*m)[k]);
+      rep.h_to_from_from = h->h_1_from_0;
+      rep.inlier_matches = r.inlier_matches;
+      out.registered = std::move(r);
+    }
+  }
+  out.homography_cpu_s = ThreadCpuSeconds() - t1;
+  return out;
+}
+
 }  // namespace
 
 Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> frames,
@@ -112,91 +240,91 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
     if (options.progress) options.progress(stage, step, total);
   };
   ImageSelfCalResult out;
+  const int threads = options.num_threads > 0 ? options.num_threads
+                                              : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 
   // 1. Features.
   auto t0 = Clock::now();
   const double c0 = CpuSeconds();
   std::vector<vision::Features> features(n);
-  for (int i = 0; i < n; ++i) {
-    if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
-    progress("features", i + 1, n);
+  std::vector<std::optional<Error>> detect_errors(n);
+  std::mutex progress_mutex;
+  int detected = 0;
+  ParallelFor(n, threads, [&](int i) {
+    if (cancelled()) return;
     cv::Mat grey = frames[i].grey;
     if (grey.type() == CV_8UC3) cv::cvtColor(frames[i].grey, grey, cv::COLOR_BGR2GRAY);
-    auto f = vision::DetectFeatures(grey, options.features);
-    if (!f) return std::unexpected(f.error());
+    Result<vision::Features> f = MakeError(Errc::kSolverFailure, "feature detection did not run");
+    try {
+      f = vision::DetectFeatures(grey, options.features);
+    } catch (const std::exception& e) {  // OpenCV reports a broken contract by throwing
+      f = MakeError(Errc::kSolverFailure, std::string("feature detection: ") + e.what());
+    }
+    if (!f) {
+      detect_errors[i] = f.error();
+      return;
+    }
     features[i] = std::move(*f);
-  }
+    std::lock_guard lock(progress_mutex);
+    progress("features", ++detected, n);
+  });
+  if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
+  for (const auto& e : detect_errors)
+    if (e) return std::unexpected(*e);
   out.timing.detect_s = Seconds(t0, Clock::now());
   out.timing.detect_cpu_s = CpuSeconds() - c0;
 
   vision::RobustHomographyOptions robust = options.robust;
   robust.image_size = size;
   std::vector<Registered> registered;
-  // predicted: x_b ~ P x_a from the orientations placed so far. A registration whose inliers it
-  // misses by more than options.max_chain_disagreement_px (median) is a coherent outlier model --
-  // typically a moving object seen by both frames -- and is flagged instead of used.
-  auto register_pair = [&](int a, int b, const std::optional<Eigen::Matrix3d>& predicted) -> Result<void> {
-    auto tm = Clock::now();
-    const double cm = CpuSeconds();
-    ImagePairReport rep;
-    rep.from = a;
-    rep.to = b;
-    auto m = vision::MatchFeatures(features[a], features[b], options.match);
-    if (!m) return std::unexpected(m.error());
-    const auto rows = vision::MatchRows(features[a], features[b], *m);
-    auto th = Clock::now();
-    const double ch = CpuSeconds();
-    out.timing.match_s += Seconds(tm, th);
-    out.timing.match_cpu_s += ch - cm;
-    rep.matches = static_cast<int>(rows.size());
-    if (features[a].points.size() < 4 || features[b].points.size() < 4) {
-      rep.status = vision::PairStatus::kNoFeatures;
-      rep.reason = "a frame has fewer than 4 features (textureless?)";
-    } else if (rows.size() < 4) {
-      rep.status = vision::PairStatus::kTooFewMatches;
-      rep.reason = "only " + std::to_string(rows.size()) + " matches";
-    } else {
-      auto h = vision::EstimateRobustHomography(rows, robust);
-      if (!h) return std::unexpected(h.error());
-      rep.status = h->status;
-      rep.reason = h->reason;
-      rep.inliers = h->num_inliers;
-      rep.quality = h->quality;
-      if (h->IsUsable() && predicted) {
-        std::vector<double> miss;
-        for (size_t k = 0; k < rows.size(); ++k) {
-          if (!h->inlier_mask[k]) continue;
-          const Eigen::Vector3d q = *predicted * Eigen::Vector3d(rows[k](0), rows[k](1), 1.0);
-          miss.push_back(q.z() > 0 ? std::hypot(q.x() / q.z() - rows[k](2), q.y() / q.z() - rows[k](3)) : 1e9);
-        }
-        const double med = miss.empty() ? 0.0 : Median(miss);
-        if (med > options.max_chain_disagreement_px) {
-          rep.status = vision::PairStatus::kNoConsensus;
-          rep.reason = "the homography disagrees with the orientations chained through the reference by " +
-                       std::to_string(med) + " px (median over its inliers): a moving object?";
-        }
+  // Coarse subsets for two-stage matching, one per frame (index: coarse -> full feature).
+  std::vector<vision::Features> coarse(n);
+  std::vector<std::vector<int>> coarse_index(n);
+  if (options.coarse_features > 0)
+    for (int i = 0; i < n; ++i) coarse[i] = vision::StrongestFeatures(features[i], options.coarse_features, &coarse_index[i]);
+  const PairContext context{features, coarse, options, robust};
+  // Registers a batch of pairs on the worker threads and merges the outcomes in batch order, so
+  // the result does not depend on the scheduling.
+  auto register_batch = [&](const std::vector<PairTask>& tasks, const char* stage) -> Result<void> {
+    std::vector<Result<PairOutcome>> outcomes(tasks.size(), Result<PairOutcome>(MakeError(Errc::kSolverFailure, "cancelled")));
+    std::mutex progress_mutex;
+    int done = 0;
+    const auto tb = Clock::now();
+    const double cb = CpuSeconds();
+    ParallelFor(static_cast<int>(tasks.size()), threads, [&](int t) {
+      if (cancelled()) return;
+      try {
+        outcomes[t] = RegisterOnePair(context, tasks[t]);
+      } catch (const std::exception& e) {  // OpenCV reports a broken contract by throwing
+        outcomes[t] = MakeError(Errc::kSolverFailure, std::string("registering a pair: ") + e.what());
       }
-      if (h->IsUsable() && rep.status == vision::PairStatus::kOk) {
-        Registered r{a, b, *h, {}};
-        for (size_t k = 0; k < m->size(); ++k)
-          if (h->inlier_mask[k]) r.inlier_matches.push_back((*m)[k]);
-        rep.h_to_from_from = h->h_1_from_0;
-        rep.inlier_matches = r.inlier_matches;
-        registered.push_back(std::move(r));
-      }
+      std::lock_guard lock(progress_mutex);
+      progress(stage, ++done, static_cast<int>(tasks.size()));
+    });
+    // Wall and process CPU time of the batch, split between matching and homography in the
+    // proportion of the per-pair thread CPU times.
+    const double wall = Seconds(tb, Clock::now()), cpu = CpuSeconds() - cb;
+    double match_cpu = 0.0, homography_cpu = 0.0;
+    for (auto& o : outcomes) {
+      if (!o) return std::unexpected(o.error());
+      match_cpu += o->match_cpu_s;
+      homography_cpu += o->homography_cpu_s;
+      out.pairs.push_back(o->report);
+      if (o->registered) registered.push_back(std::move(*o->registered));
     }
-    out.timing.homography_s += Seconds(th, Clock::now());
-    out.timing.homography_cpu_s += CpuSeconds() - ch;
-    out.pairs.push_back(rep);
+    const double share = match_cpu + homography_cpu > 0 ? match_cpu / (match_cpu + homography_cpu) : 1.0;
+    out.timing.match_s += share * wall;
+    out.timing.homography_s += (1.0 - share) * wall;
+    out.timing.match_cpu_s += share * cpu;
+    out.timing.homography_cpu_s += (1.0 - share) * cpu;
     return {};
   };
 
   // 2. Every frame against the reference.
-  int step = 0;
-  for (int k = 1; k < n; ++k) {
-    if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
-    progress("match", ++step, n - 1);
-    if (auto r = register_pair(0, k, std::nullopt); !r) return std::unexpected(r.error());
+  {
+    std::vector<PairTask> tasks;
+    for (int k = 1; k < n; ++k) tasks.push_back({0, k, std::nullopt});
+    if (auto r = register_batch(tasks, "match"); !r) return std::unexpected(r.error());
   }
 
   // 3. Focal lengths from the closed form on each registration with the reference. The "solve"
@@ -260,8 +388,11 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
   for (int i = 1; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
       auto ri = absolute_hint(i), rj = absolute_hint(j);
-      bool try_it = !ri || !rj;
-      if (ri && rj) {
+      // With the vote on, every pair: a frame misplaced by a registration locked onto a moving
+      // object is predicted to overlap the wrong frames, and would never meet the ones that
+      // outvote the wrong registration.
+      bool try_it = options.vote_tolerance_deg > 0 || !ri || !rj;
+      if (!try_it) {
         const Eigen::Matrix3d h_i_from_j = K(i) * ri->transpose() * (*rj) * K(j).inverse();
         try_it = PredictedOverlap(h_i_from_j, size) >= options.min_predicted_overlap;
       }
@@ -270,14 +401,15 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
   }
   const auto t5 = Clock::now();
   const double c5 = CpuSeconds();
-  step = 0;
-  for (const auto& [i, j] : candidates) {
-    if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
-    progress("match", ++step, static_cast<int>(candidates.size()));
-    std::optional<Eigen::Matrix3d> predicted;
-    if (options.max_chain_disagreement_px > 0 && rel[i] && rel[j])
-      predicted = Eigen::Matrix3d(K(j) * rel[j]->transpose() * (*rel[i]) * K(i).inverse());
-    if (auto r = register_pair(i, j, predicted); !r) return std::unexpected(r.error());
+  {
+    std::vector<PairTask> tasks;
+    for (const auto& [i, j] : candidates) {
+      std::optional<Eigen::Matrix3d> predicted;
+      if (options.max_chain_disagreement_px > 0 && rel[i] && rel[j])
+        predicted = Eigen::Matrix3d(K(j) * rel[j]->transpose() * (*rel[i]) * K(i).inverse());
+      tasks.push_back({i, j, predicted});
+    }
+    if (auto r = register_batch(tasks, "match"); !r) return std::unexpected(r.error());
   }
   // Exclude the step-5 registrations from the solve stage's time.
   ts += Clock::now() - t5;
@@ -427,6 +559,9 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
   bo.loss = options.loss;
   bo.loss_scale_px = options.loss_scale_px;
   bo.max_iterations = options.max_iterations;
+  bo.num_threads = threads;
+  bo.function_tolerance = options.function_tolerance;
+  bo.parameter_tolerance = options.parameter_tolerance;
   auto solved = SolveRotatingBundle(problem, bo);
   out.timing.solve_s = Seconds(ts, Clock::now());
   out.timing.solve_cpu_s = CpuSeconds() - cs;

@@ -39,6 +39,15 @@ struct ImageSelfCalOptions {
   vision::FeatureOptions features{vision::DetectorType::kSift, 2000, 0.0005};
   vision::MatchOptions match;
   vision::RobustHomographyOptions robust;
+  // Two-stage matching of every pair: the coarse_features strongest features of the two frames
+  // by brute force, a robust homography from them, then all features within guided_radius_px of
+  // where it puts them (vision::MatchFeaturesGuided). 0 matches every feature by brute force,
+  // as does the orientation vote below (moving objects can dominate the coarse subset).
+  int coarse_features = 500;
+  double guided_radius_px = 10.0;
+  // Threads for detection, pair registration and the bundle; 0: one per core. The result does
+  // not depend on it beyond the bundle's rounding (Ceres sums per thread).
+  int num_threads = 0;
   // Pairs other than those with the reference are registered when the images are predicted to
   // overlap by at least this fraction (from the first estimates of focal length and rotation).
   double min_predicted_overlap = 0.2;
@@ -48,7 +57,8 @@ struct ImageSelfCalOptions {
   // 0 (default) disables this check; the orientation vote below supersedes it.
   double max_chain_disagreement_px = 0.0;
   // Orientation vote between all registrations against moving objects (see image_selfcal.cpp),
-  // degrees; 0 (default) disables it. 1 is what the moving-object acceptance test uses.
+  // degrees; 0 (default) disables it. With the vote on, every pair of frames is registered, not
+  // only those predicted to overlap. 1 is what the moving-object acceptance test uses.
   double vote_tolerance_deg = 0.0;
 
   DistortionModel distortion = DistortionModel::kPoly;
@@ -60,11 +70,17 @@ struct ImageSelfCalOptions {
   BundleLoss loss = BundleLoss::kHuber;
   double loss_scale_px = 2.0;
   int max_iterations = 100;
+  // Ceres' stopping rules for the bundle. Image measurements carry noise of a fraction of a
+  // pixel, so iterating until the cost changes by less than 1e-10 of itself moves no parameter
+  // by a measurable amount; the library's own default (1e-14) is for exact synthetic data.
+  double function_tolerance = 1e-10;
+  double parameter_tolerance = 1e-10;
 
-  // Called between stages and inside long loops; returning true abandons the work (kSolverFailure
-  // with the message "cancelled").
+  // Called between stages and inside long loops, possibly from the worker threads at once (it
+  // must be thread-safe); returning true abandons the work (kSolverFailure, "cancelled").
   std::function<bool()> cancelled;
-  // stage ("features", "match", "solve"), step, total.
+  // stage ("features", "match", "solve"), step, total. Called from the worker threads, one call
+  // at a time.
   std::function<void(const std::string&, int, int)> progress;
 };
 

@@ -1,12 +1,16 @@
 #include "calib/vision/features.h"
 
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
+#include <opencv2/core/hal/hal.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <numeric>
 
 namespace ptzcal::calib::vision {
 namespace {
@@ -122,6 +126,148 @@ Result<std::vector<Match>> MatchFeatures(const Features& f0, const Features& f1,
     out.push_back({m[0].queryIdx, m[0].trainIdx, m[0].distance});
   }
   return out;
+}
+
+Result<std::vector<Match>> MatchFeaturesGuided(const Features& f0, const Features& f1,
+                                               const Eigen::Matrix3d& h_1_from_0, double radius_px,
+                                               const MatchOptions& options) {
+  if (f0.detector != f1.detector)
+    return MakeError(Errc::kInvalidArgument, "features from different detectors cannot be matched");
+  if (!(options.ratio > 0.0 && options.ratio <= 1.0))
+    return MakeError(Errc::kInvalidArgument, "ratio must be in (0, 1]");
+  if (!h_1_from_0.allFinite())
+    return MakeError(Errc::kInvalidArgument, "the guiding homography is not finite");
+  if (!(radius_px > 0.0 && std::isfinite(radius_px)))
+    return MakeError(Errc::kInvalidArgument, "the guided-matching radius must be positive");
+  std::vector<Match> out;
+  const int n0 = static_cast<int>(f0.points.size());
+  const int n1 = static_cast<int>(f1.points.size());
+  if (n0 < 1 || n1 < 1 || f0.descriptors.rows != n0 || f1.descriptors.rows != n1 ||
+      f0.descriptors.cols != f1.descriptors.cols || f0.descriptors.type() != f1.descriptors.type())
+    return out;
+  const bool l2 = f0.detector == DetectorType::kSift;
+  if (l2 && f0.descriptors.type() != CV_32F)
+    return MakeError(Errc::kInvalidArgument, "SIFT descriptors must be CV_32F");
+  if (!l2 && f0.descriptors.type() != CV_8U)
+    return MakeError(Errc::kInvalidArgument, "binary descriptors must be CV_8U");
+  const int dim = f0.descriptors.cols;
+  auto distance = [&](int i, int j) -> double {
+    if (l2) return std::sqrt(cv::hal::normL2Sqr_(f0.descriptors.ptr<float>(i), f1.descriptors.ptr<float>(j), dim));
+    return cv::hal::normHamming(f0.descriptors.ptr<uchar>(i), f1.descriptors.ptr<uchar>(j), dim);
+  };
+
+  // A grid of cells one radius wide over f1's points: the candidates of a prediction are in the
+  // 3 x 3 cells around it.
+  double min_u = f1.points[0].x(), min_v = f1.points[0].y(), max_u = min_u, max_v = min_v;
+  for (const Eigen::Vector2d& p : f1.points) {
+    min_u = std::min(min_u, p.x()), max_u = std::max(max_u, p.x());
+    min_v = std::min(min_v, p.y()), max_v = std::max(max_v, p.y());
+  }
+  const int cols = std::max(1, static_cast<int>((max_u - min_u) / radius_px) + 1);
+  const int rows = std::max(1, static_cast<int>((max_v - min_v) / radius_px) + 1);
+  std::vector<int> cell_start(static_cast<size_t>(cols) * rows + 1, 0), cell_of(static_cast<size_t>(n1));
+  for (int j = 0; j < n1; ++j) {
+    const int cu = static_cast<int>((f1.points[j].x() - min_u) / radius_px);
+    const int cv_ = static_cast<int>((f1.points[j].y() - min_v) / radius_px);
+    cell_of[j] = cv_ * cols + cu;
+    ++cell_start[static_cast<size_t>(cell_of[j]) + 1];
+  }
+  for (size_t c = 1; c < cell_start.size(); ++c) cell_start[c] += cell_start[c - 1];
+  std::vector<int> cell_items(static_cast<size_t>(n1));
+  {
+    std::vector<int> fill(cell_start.begin(), cell_start.end() - 1);
+    for (int j = 0; j < n1; ++j) cell_items[static_cast<size_t>(fill[cell_of[j]]++)] = j;
+  }
+
+  struct Best {
+    int index = -1;
+    double distance = std::numeric_limits<double>::infinity();
+  };
+  std::vector<Best> forward(static_cast<size_t>(n0)), second(static_cast<size_t>(n0)), backward(static_cast<size_t>(n1));
+  const double r2 = radius_px * radius_px;
+  for (int i = 0; i < n0; ++i) {
+    const Eigen::Vector3d q = h_1_from_0 * f0.points[i].homogeneous();
+    if (!(q.z() > 0.0)) continue;
+    const Eigen::Vector2d p = q.hnormalized();
+    if (!p.allFinite()) continue;
+    const double fu = std::floor((p.x() - min_u) / radius_px), fv = std::floor((p.y() - min_v) / radius_px);
+    if (fu < -1.0 || fv < -1.0 || fu > cols || fv > rows) continue;
+    const int cu = static_cast<int>(fu), cv_ = static_cast<int>(fv);
+    for (int y = std::max(0, cv_ - 1); y <= std::min(rows - 1, cv_ + 1); ++y) {
+      for (int x = std::max(0, cu - 1); x <= std::min(cols - 1, cu + 1); ++x) {
+        const int c = y * cols + x;
+        for (int k = cell_start[c]; k < cell_start[c + 1]; ++k) {
+          const int j = cell_items[static_cast<size_t>(k)];
+          if ((f1.points[j] - p).squaredNorm() > r2) continue;
+          const double d = distance(i, j);
+          if (d < forward[i].distance) {
+            second[i] = forward[i];
+            forward[i] = {j, d};
+          } else if (d < second[i].distance) {
+            second[i] = {j, d};
+          }
+          if (d < backward[j].distance) backward[j] = {i, d};
+        }
+      }
+    }
+  }
+  for (int i = 0; i < n0; ++i) {
+    const Best& b = forward[i];
+    if (b.index < 0) continue;
+    if (second[i].index >= 0 && !(b.distance < options.ratio * second[i].distance)) continue;
+    if (options.mutual && backward[b.index].index != i) continue;
+    out.push_back({i, b.index, b.distance});
+  }
+  return out;
+}
+
+Features StrongestFeatures(const Features& f, int n, std::vector<int>* index) {
+  std::vector<int> order(f.keypoints.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return f.keypoints[a].response > f.keypoints[b].response; });
+  if (n >= 0 && static_cast<size_t>(n) < order.size()) {
+    // Spread over an 8 x 8 grid on the features' bounding box: at most n / 64 (rounded up) per
+    // cell in a first pass, the rest by response. Pure response order crowds the subset into
+    // the most contrasted region, which may be one object (a moving one, say).
+    float min_x = f.keypoints[0].pt.x, max_x = min_x, min_y = f.keypoints[0].pt.y, max_y = min_y;
+    for (const cv::KeyPoint& k : f.keypoints) {
+      min_x = std::min(min_x, k.pt.x), max_x = std::max(max_x, k.pt.x);
+      min_y = std::min(min_y, k.pt.y), max_y = std::max(max_y, k.pt.y);
+    }
+    constexpr int kGrid = 8;
+    const float cw = std::max(1e-3f, (max_x - min_x) / kGrid), ch = std::max(1e-3f, (max_y - min_y) / kGrid);
+    const int quota = (n + kGrid * kGrid - 1) / (kGrid * kGrid);
+    std::vector<int> per_cell(kGrid * kGrid, 0), picked, rest;
+    for (int i : order) {
+      const cv::Point2f& p = f.keypoints[i].pt;
+      const int cx = std::min(kGrid - 1, static_cast<int>((p.x - min_x) / cw));
+      const int cy = std::min(kGrid - 1, static_cast<int>((p.y - min_y) / ch));
+      if (static_cast<int>(picked.size()) < n && per_cell[cy * kGrid + cx] < quota) {
+        ++per_cell[cy * kGrid + cx];
+        picked.push_back(i);
+      } else {
+        rest.push_back(i);
+      }
+    }
+    for (size_t k = 0; k < rest.size() && static_cast<int>(picked.size()) < n; ++k) picked.push_back(rest[k]);
+    std::stable_sort(picked.begin(), picked.end(),
+                     [&](int a, int b) { return f.keypoints[a].response > f.keypoints[b].response; });
+    order = std::move(picked);
+  }
+  Features s;
+  s.detector = f.detector;
+  s.keypoints.reserve(order.size());
+  s.points.reserve(order.size());
+  if (!f.descriptors.empty()) s.descriptors.create(static_cast<int>(order.size()), f.descriptors.cols, f.descriptors.type());
+  for (size_t k = 0; k < order.size(); ++k) {
+    const int i = order[k];
+    s.keypoints.push_back(f.keypoints[i]);
+    if (static_cast<size_t>(i) < f.points.size()) s.points.push_back(f.points[i]);
+    if (!f.descriptors.empty()) f.descriptors.row(i).copyTo(s.descriptors.row(static_cast<int>(k)));
+  }
+  if (index != nullptr) *index = std::move(order);
+  return s;
 }
 
 std::vector<Eigen::Vector4d> MatchRows(const Features& f0, const Features& f1,

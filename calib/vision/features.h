@@ -70,6 +70,22 @@ struct Match {
 Result<std::vector<Match>> MatchFeatures(const Features& f0, const Features& f1,
                                          const MatchOptions& options);
 
+// Guided matching (Hartley & Zisserman, guided search after a first estimate): a feature of f1 is
+// a candidate for a feature of f0 only when it lies within radius_px of where h_1_from_0 puts it.
+// The ratio test is taken among the candidates (a lone candidate passes: the homography is the
+// evidence), the mutual check over the same neighbourhoods. Costs O(n * candidates) instead of
+// the O(n0 * n1) of MatchFeatures, which is what makes matching every pair of a 9-frame set fast.
+// Errors: those of MatchFeatures, and kInvalidArgument for a non-finite homography or a radius
+// that is not positive and finite.
+Result<std::vector<Match>> MatchFeaturesGuided(const Features& f0, const Features& f1,
+                                               const Eigen::Matrix3d& h_1_from_0, double radius_px,
+                                               const MatchOptions& options);
+
+// n of the strongest features of f (all of them when n >= their number), spread over the image:
+// the strongest of each cell of an 8 x 8 grid first (up to n / 64 each), then the strongest of
+// the rest; in decreasing response. index[k] is the position in f of the k-th one.
+Features StrongestFeatures(const Features& f, int n, std::vector<int>* index);
+
 // Rows (u0, v0, u1, v1) of the matches.
 std::vector<Eigen::Vector4d> MatchRows(const Features& f0, const Features& f1,
                                        const std::vector<Match>& matches);

@@ -101,7 +101,30 @@ Result<RobustHomography> Lmeds(std::span<const Eigen::Vector4d> pairs, const Rob
   double best = std::numeric_limits<double>::infinity();
   std::vector<double> best_errors;
   int degenerate = 0;
-  for (int trial = 0; trial < o.lmeds_trials; ++trial) {
+  // Adaptive stop: with one sample from each quadrant, a minimal set is all inliers with
+  // probability prod_q w_q (w_q: inlier fraction of quadrant q, estimated from the best model so
+  // far with the final rejection threshold), so after m trials with (1 - prod w_q)^m below
+  // 1 - lmeds_confidence the least median is, with that confidence, an all-inlier model's.
+  std::vector<int> quadrant_of(pairs.size(), 0);
+  for (size_t q = 0; q < 4; ++q)
+    for (int i : sets[q]) quadrant_of[static_cast<size_t>(i)] = static_cast<int>(q);
+  int trials_needed = o.lmeds_trials;
+  auto update_trials_needed = [&](int done) {
+    if (!(o.lmeds_confidence > 0.0)) return;
+    const double threshold = std::max(o.lmeds_reject_factor * best, o.lmeds_min_threshold_px);
+    std::array<double, 4> inside{}, total{};
+    for (size_t i = 0; i < pairs.size(); ++i) {
+      total[static_cast<size_t>(quadrant_of[i])] += 1.0;
+      if (best_errors[i] <= threshold) inside[static_cast<size_t>(quadrant_of[i])] += 1.0;
+    }
+    double p_good = 1.0;
+    for (size_t q = 0; q < 4; ++q) p_good *= total[q] > 0 ? inside[q] / total[q] : 0.0;
+    if (!(p_good > 0.0)) return;
+    const int needed = p_good >= 1.0 ? 1 : static_cast<int>(std::ceil(std::log(1.0 - o.lmeds_confidence) / std::log1p(-p_good)));
+    trials_needed = std::clamp(std::max(needed, done), std::min(o.lmeds_min_trials, o.lmeds_trials), o.lmeds_trials);
+  };
+  for (int trial = 0; trial < trials_needed; ++trial) {
+    r.trials = trial + 1;
     std::array<Eigen::Vector4d, 4> sample;
     for (size_t q = 0; q < 4; ++q) {
       std::uniform_int_distribution<size_t> pick(0, sets[q].size() - 1);
@@ -117,6 +140,7 @@ Result<RobustHomography> Lmeds(std::span<const Eigen::Vector4d> pairs, const Rob
     if (med < best) {
       best = med;
       best_errors = errors;
+      update_trials_needed(trial + 1);
     }
   }
   r.inlier_mask.assign(pairs.size(), 0);
@@ -269,6 +293,8 @@ Result<RobustHomography> EstimateRobustHomography(std::span<const Eigen::Vector4
   if (!(o.near_identity_px >= 0.0)) return MakeError(Errc::kInvalidArgument, "near_identity_px must be >= 0");
   if (o.method == RobustMethod::kLmeds) {
     if (o.lmeds_trials < 1) return MakeError(Errc::kInvalidArgument, "lmeds_trials must be >= 1");
+    if (!(o.lmeds_confidence >= 0.0 && o.lmeds_confidence < 1.0) || o.lmeds_min_trials < 1)
+      return MakeError(Errc::kInvalidArgument, "lmeds_confidence must be in [0, 1) and lmeds_min_trials >= 1");
     if (!(o.lmeds_percentile > 0.0 && o.lmeds_percentile < 1.0))
       return MakeError(Errc::kInvalidArgument, "lmeds_percentile must be in (0, 1)");
     if (!(o.lmeds_reject_factor > 0.0) || !(o.lmeds_min_threshold_px >= 0.0) || !(o.max_median_px > 0.0))

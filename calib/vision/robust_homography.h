@@ -60,7 +60,12 @@ struct RobustHomographyOptions {
   bool magsac_refit_dlt = true;
 
   // LMedS (Hartley Section 9).
-  int lmeds_trials = 500;
+  int lmeds_trials = 500;  // the most minimal sets drawn
+  // Stop drawing once an all-inlier minimal set has been drawn with this probability, estimated
+  // from the best model's inliers per quadrant (but never before lmeds_min_trials); 0 draws all
+  // lmeds_trials. With few outliers (guided matches) this is a few dozen sets instead of 500.
+  double lmeds_confidence = 0.9999;
+  int lmeds_min_trials = 50;
   double lmeds_percentile = 0.5;      // 0.5: the median; Hartley allows e.g. 0.75
   double lmeds_reject_factor = 3.0;   // discard matches over factor * least median
   // Floor of the rejection threshold, px: for noise-free data, where the least median is
@@ -87,6 +92,7 @@ struct RobustHomography {
   double coverage = 0.0;         // fraction of a 4x4 grid over image 0 holding an inlier
   double quality = 0.0;          // inlier_ratio * coverage, in [0, 1]
   double max_corner_motion_px = 0.0;  // largest displacement of an image-0 corner under H
+  int trials = 0;                     // LMedS: minimal sets drawn
   PairStatus status = PairStatus::kOk;
   std::string reason;  // empty when usable
   bool IsUsable() const { return status == PairStatus::kOk; }

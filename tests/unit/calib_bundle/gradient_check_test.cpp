@@ -115,6 +115,11 @@ TEST(BundleGradientCheck, ReprojectionGeneralEveryModel) {
           std::string log;
           EXPECT_TRUE(Check(*cost, {group_k.data(), shared_k.data(), dist.data(), quat.data(), ray_ref.data()}, &log))
               << ToString(m.model) << " square " << square << "\n" << log;
+          if (shared[2]) continue;  // the unshared form is for layouts that share nothing
+          std::unique_ptr<ceres::CostFunction> unshared(bundle_internal::CreateGeneralUnshared(
+              layout, m.model, m.r2, Eigen::Vector2d(300.0, 200.0)));
+          EXPECT_TRUE(Check(*unshared, {group_k.data(), dist.data(), quat.data(), ray_ref.data()}, &log))
+              << "unshared " << ToString(m.model) << " square " << square << "\n" << log;
         }
       }
     }
@@ -137,6 +142,17 @@ TEST(BundleGradientCheck, ReprojectionPanTiltEveryModel) {
       std::string log;
       EXPECT_TRUE(Check(*cost, {group_k.data(), shared_k.data(), dist.data(), angles.data(), ray_ref.data()}, &log))
           << ToString(m.model) << "\n" << log;
+      std::unique_ptr<ceres::CostFunction> unshared(
+          bundle_internal::CreatePanTiltUnshared(layout, m.model, m.r2, Eigen::Vector2d(300.0, 200.0)));
+      EXPECT_TRUE(Check(*unshared, {group_k.data(), dist.data(), angles.data(), ray_ref.data()}, &log))
+          << "unshared " << ToString(m.model) << "\n" << log;
+      // Both forms give the same residual.
+      double a[2], b[2];
+      const double* with[] = {group_k.data(), shared_k.data(), dist.data(), angles.data(), ray_ref.data()};
+      const double* without[] = {group_k.data(), dist.data(), angles.data(), ray_ref.data()};
+      ASSERT_TRUE(cost->Evaluate(with, a, nullptr) && unshared->Evaluate(without, b, nullptr));
+      EXPECT_EQ(a[0], b[0]);
+      EXPECT_EQ(a[1], b[1]);
     }
   }
 }

@@ -4,6 +4,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <limits>
 #include <set>
 
 #include "calib/vision/robust_homography.h"
@@ -98,6 +99,97 @@ TEST_P(VisionDetectorTest, KeypointsAreUnbiasedUnderMirroring) {
     ASSERT_GT(n, 300) << "flip " << flip_code;
     EXPECT_NEAR(sum / n / 2.0, 0.0, 0.02) << "flip " << flip_code << ", " << n << " features";
   }
+}
+
+// Guided by the true homography, matching finds the true partners, at least as many as brute
+// force finds correct ones (the ratio test among the few candidates near the prediction rejects
+// less); guided by a homography 60 px off, no feature's true partner is a candidate, so what
+// comes back, if anything, disagrees with the truth.
+TEST(VisionMatchFeaturesGuided, TrueHomographyGivesTheTrueMatchesWrongOneNone) {
+  FrameSpec a = DefaultSpec();
+  FrameSpec b = a;
+  b.angles = {7.0, 3.0, 0.0};
+  auto fa = SharedRenderer().Render(a);
+  auto fb = SharedRenderer().Render(b);
+  ASSERT_TRUE(fa && fb);
+  FeatureOptions fo;
+  fo.max_features = 2000;
+  auto f0 = DetectFeatures(fa->grey, fo);
+  auto f1 = DetectFeatures(fb->grey, fo);
+  ASSERT_TRUE(f0 && f1);
+  const Eigen::Matrix3d h = InfiniteHomography(fa->truth, fb->truth);
+  auto count_good = [&](const std::vector<Match>& m) {
+    int good = 0;
+    for (const auto& r : MatchRows(*f0, *f1, m)) good += TransferError(h, r) < 3.0;
+    return good;
+  };
+  auto brute = MatchFeatures(*f0, *f1, {});
+  auto guided = MatchFeaturesGuided(*f0, *f1, h, 8.0, {});
+  ASSERT_TRUE(brute && guided);
+  const int good = count_good(*guided);
+  EXPECT_GT(good, 300);
+  EXPECT_GT(static_cast<double>(good), 0.95 * static_cast<double>(guided->size()));
+  EXPECT_GE(good, count_good(*brute));
+  std::set<int> seen0, seen1;
+  for (const Match& m : *guided) {
+    EXPECT_TRUE(seen0.insert(m.index0).second);
+    EXPECT_TRUE(seen1.insert(m.index1).second);
+  }
+
+  Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
+  shift(0, 2) = 60.0;
+  auto off = MatchFeaturesGuided(*f0, *f1, shift * h, 8.0, {});
+  ASSERT_TRUE(off.has_value());
+  EXPECT_EQ(count_good(*off), 0);
+
+  Eigen::Matrix3d bad = h;
+  bad(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(MatchFeaturesGuided(*f0, *f1, bad, 8.0, {}).has_value());
+  EXPECT_FALSE(MatchFeaturesGuided(*f0, *f1, h, 0.0, {}).has_value());
+  EXPECT_FALSE(MatchFeaturesGuided(*f0, *f1, h, std::numeric_limits<double>::infinity(), {}).has_value());
+}
+
+// The subset holds n features in decreasing response, each the same (keypoint, point, descriptor)
+// as at its index in the full set, and reaches every populated cell of the 8 x 8 grid.
+TEST(VisionStrongestFeatures, SubsetIsSpreadSortedAndConsistent) {
+  auto frame = SharedRenderer().Render(DefaultSpec());
+  ASSERT_TRUE(frame.has_value());
+  FeatureOptions fo;
+  fo.max_features = 2000;
+  auto f = DetectFeatures(frame->grey, fo);
+  ASSERT_TRUE(f.has_value());
+  ASSERT_GT(f->keypoints.size(), 1000u);
+  std::vector<int> index;
+  const Features s = StrongestFeatures(*f, 256, &index);
+  ASSERT_EQ(s.keypoints.size(), 256u);
+  ASSERT_EQ(s.points.size(), 256u);
+  ASSERT_EQ(index.size(), 256u);
+  ASSERT_EQ(s.descriptors.rows, 256);
+  std::set<int> distinct(index.begin(), index.end());
+  EXPECT_EQ(distinct.size(), 256u);
+  float min_x = 1e9f, max_x = -1e9f, min_y = 1e9f, max_y = -1e9f;
+  for (const auto& k : f->keypoints) {
+    min_x = std::min(min_x, k.pt.x), max_x = std::max(max_x, k.pt.x);
+    min_y = std::min(min_y, k.pt.y), max_y = std::max(max_y, k.pt.y);
+  }
+  auto cell = [&](const cv::Point2f& p) {
+    const int cx = std::min(7, static_cast<int>((p.x - min_x) / ((max_x - min_x) / 8)));
+    const int cy = std::min(7, static_cast<int>((p.y - min_y) / ((max_y - min_y) / 8)));
+    return cy * 8 + cx;
+  };
+  std::set<int> full_cells, subset_cells;
+  for (const auto& k : f->keypoints) full_cells.insert(cell(k.pt));
+  for (size_t k = 0; k < s.keypoints.size(); ++k) {
+    const int i = index[k];
+    EXPECT_EQ(s.keypoints[k].pt, f->keypoints[i].pt);
+    EXPECT_EQ(s.points[k], f->points[i]);
+    EXPECT_EQ(cv::norm(s.descriptors.row(static_cast<int>(k)), f->descriptors.row(i), cv::NORM_L1), 0.0);
+    if (k > 0) EXPECT_GE(s.keypoints[k - 1].response, s.keypoints[k].response);
+    subset_cells.insert(cell(s.keypoints[k].pt));
+  }
+  EXPECT_EQ(subset_cells, full_cells);
+  // n at or above the number of features: all of them.
+  EXPECT_EQ(StrongestFeatures(*f, 100000, nullptr).keypoints.size(), f->keypoints.size());
 }
 
 // The mutual check keeps only pairs that are each other's nearest neighbour: no feature appears

@@ -319,5 +319,38 @@ TEST(VisionRobustHomographyImages, SameViewIsNearIdentity) {
   EXPECT_EQ(reg->homography.status, PairStatus::kNearIdentity) << reg->homography.reason;
 }
 
+// The adaptive stop: with few outliers an all-inlier minimal set is drawn almost at once, so
+// LMedS stops at lmeds_min_trials with the same answer as the full 500 draws; with half the
+// matches wrong it needs more; with lmeds_confidence 0 it draws every one of lmeds_trials.
+TEST(VisionLmeds, AdaptiveStopDrawsFewSetsOnlyWhenOutliersAreFew) {
+  const Eigen::Matrix3d h = TrueHomography();
+  RobustHomographyOptions o = Options(RobustMethod::kLmeds);
+  const auto clean = MakeMatches(h, 400, 0.05, 0.0, 3);
+  auto few = EstimateRobustHomography(clean.rows, o);
+  ASSERT_TRUE(few.has_value());
+  ASSERT_TRUE(few->IsUsable());
+  EXPECT_EQ(few->trials, o.lmeds_min_trials);
+  EXPECT_LT(MaxGridError(few->h_1_from_0, h, kSize), 1e-6);
+  for (size_t i = 0; i < clean.rows.size(); ++i) EXPECT_EQ(few->inlier_mask[i], clean.is_inlier[i]) << i;
+
+  const auto dirty = MakeMatches(h, 400, 0.45, 0.0, 4);
+  auto many = EstimateRobustHomography(dirty.rows, o);
+  ASSERT_TRUE(many.has_value());
+  ASSERT_TRUE(many->IsUsable());
+  // (1 - 0.55^4)^m < 1e-4 needs m >= 93 (the quadrants' fractions vary around 0.55).
+  EXPECT_GT(many->trials, 60);
+  EXPECT_LE(many->trials, o.lmeds_trials);
+  EXPECT_LT(MaxGridError(many->h_1_from_0, h, kSize), 1e-6);
+
+  o.lmeds_confidence = 0.0;
+  auto all = EstimateRobustHomography(clean.rows, o);
+  ASSERT_TRUE(all.has_value());
+  EXPECT_EQ(all->trials, o.lmeds_trials);
+  EXPECT_LT(MaxGridError(all->h_1_from_0, h, kSize), 1e-6);
+
+  o.lmeds_confidence = 1.0;
+  EXPECT_FALSE(EstimateRobustHomography(clean.rows, o).has_value());
+}
+
 }  // namespace
 }  // namespace ptzcal::calib::vision
