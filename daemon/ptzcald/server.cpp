@@ -169,10 +169,6 @@ int Server::Run() {
     PTZCAL_LOG(kLog, kError) << "cannot create the loop's descriptors: " << std::strerror(errno);
     return 1;
   }
-  itimerspec its{};
-  its.it_interval.tv_nsec = kTimerPeriodMs * 1000000L;
-  its.it_value.tv_nsec = kTimerPeriodMs * 1000000L;
-  timerfd_settime(timer_fd_.get(), 0, &its, nullptr);
 
   std::string error;
   if (!SetUpSocket(&error)) {
@@ -210,6 +206,7 @@ int Server::Run() {
 
   std::vector<pollfd> fds;
   while (!stop_) {
+    ArmTimer();
     fds.clear();
     fds.push_back({listen_fd_.get(), POLLIN, 0});
     fds.push_back({event_fd_.get(), POLLIN, 0});
@@ -220,7 +217,7 @@ int Server::Run() {
       if (!c->out.empty()) ev |= POLLOUT;
       fds.push_back({c->fd.get(), ev, 0});
     }
-    const int n = poll(fds.data(), fds.size(), 1000);
+    const int n = poll(fds.data(), fds.size(), -1);  // the timer bounds every wait that matters
     if (n < 0) {
       if (errno == EINTR) continue;
       PTZCAL_LOG(kLog, kError) << "poll: " << std::strerror(errno);
@@ -410,6 +407,25 @@ void Server::HandleLine(Client& c, const std::string& line) {
     return;
   }
   (this->*(it->second))(c, *req);
+}
+
+// The 50 ms tick runs only while something is being polled (a move waiting to settle, the
+// drift monitor's watch, position subscribers); otherwise the loop sleeps until a descriptor is
+// ready, waking only for the systemd watchdog (at half its period), so an idle daemon costs
+// nothing.
+void Server::ArmTimer() {
+  bool fast = !move_waiters_.empty() || monitor_watch_.has_value();
+  for (auto& [id, c] : clients_) fast = fast || c->subscriptions.count("position");
+  const int64_t period_ns = fast                ? kTimerPeriodMs * 1000000LL
+                            : watchdog_usec_ > 0 ? static_cast<int64_t>(watchdog_usec_) * 500LL
+                                                 : 0;
+  if (period_ns == timer_period_ns_) return;
+  timer_period_ns_ = period_ns;
+  itimerspec its{};
+  its.it_interval.tv_sec = period_ns / 1000000000LL;
+  its.it_interval.tv_nsec = period_ns % 1000000000LL;
+  its.it_value = its.it_interval;  // all zero: disarmed
+  timerfd_settime(timer_fd_.get(), 0, &its, nullptr);
 }
 
 void Server::OnTimer() {

@@ -73,6 +73,7 @@ class Server {
   void Send(int client_id, const std::string& line);
   void Broadcast(const std::string& topic, const std::string& line, int except_client = 0);
   void HandleLine(Client& c, const std::string& line);
+  void ArmTimer();
   void OnTimer();
 
   // Commands.
@@ -143,6 +144,7 @@ class Server {
   int64_t last_monitor_job_ms_ = -1;
 
   uint64_t watchdog_usec_ = 0;
+  int64_t timer_period_ns_ = -1;  // as armed; 0 disarmed, -1 never set
   int64_t last_watchdog_ms_ = 0;
   int64_t started_ms_ = 0;
 };
