@@ -15,6 +15,7 @@ namespace {
 
 using testing::DefaultSpec;
 using testing::Median;
+using testing::RenderViewPair;
 using testing::SharedRenderer;
 
 struct DetectorCase {
@@ -28,18 +29,12 @@ class VisionDetectorTest : public ::testing::TestWithParam<DetectorCase> {};
 // AKAZE localise to sub-pixel accuracy; ORB (FAST corners on an integer grid per pyramid level)
 // to about a pixel.
 TEST_P(VisionDetectorTest, MatchesAgreeWithTheTrueHomography) {
-  FrameSpec a = DefaultSpec();
-  FrameSpec b = a;
-  b.angles = {7.0, 3.0, 0.0};
-  auto fa = SharedRenderer().Render(a);
-  auto fb = SharedRenderer().Render(b);
-  ASSERT_TRUE(fa && fb);
-  FeatureOptions fo;
-  fo.detector = GetParam().type;
-  fo.max_features = 2000;
-  auto f0 = DetectFeatures(fa->grey, fo);
-  auto f1 = DetectFeatures(fb->grey, fo);
-  ASSERT_TRUE(f0 && f1);
+  auto views = RenderViewPair({7.0, 3.0, 0.0}, GetParam().type);
+  ASSERT_TRUE(views.has_value());
+  const RenderedFrame* fa = &views->a;
+  const RenderedFrame* fb = &views->b;
+  const Features* f0 = &views->f0;
+  const Features* f1 = &views->f1;
   EXPECT_GT(f0->points.size(), 500u);
   ASSERT_EQ(f0->points.size(), f0->keypoints.size());
   ASSERT_EQ(f0->descriptors.rows, static_cast<int>(f0->keypoints.size()));
@@ -106,18 +101,11 @@ TEST_P(VisionDetectorTest, KeypointsAreUnbiasedUnderMirroring) {
 // less); guided by a homography 60 px off, no feature's true partner is a candidate, so what
 // comes back, if anything, disagrees with the truth.
 TEST(VisionMatchFeaturesGuided, TrueHomographyGivesTheTrueMatchesWrongOneNone) {
-  FrameSpec a = DefaultSpec();
-  FrameSpec b = a;
-  b.angles = {7.0, 3.0, 0.0};
-  auto fa = SharedRenderer().Render(a);
-  auto fb = SharedRenderer().Render(b);
-  ASSERT_TRUE(fa && fb);
-  FeatureOptions fo;
-  fo.max_features = 2000;
-  auto f0 = DetectFeatures(fa->grey, fo);
-  auto f1 = DetectFeatures(fb->grey, fo);
-  ASSERT_TRUE(f0 && f1);
-  const Eigen::Matrix3d h = InfiniteHomography(fa->truth, fb->truth);
+  auto views = RenderViewPair({7.0, 3.0, 0.0});
+  ASSERT_TRUE(views.has_value());
+  const Features* f0 = &views->f0;
+  const Features* f1 = &views->f1;
+  const Eigen::Matrix3d h = InfiniteHomography(views->a.truth, views->b.truth);
   auto count_good = [&](const std::vector<Match>& m) {
     int good = 0;
     for (const auto& r : MatchRows(*f0, *f1, m)) good += TransferError(h, r) < 3.0;
@@ -184,7 +172,9 @@ TEST(VisionStrongestFeatures, SubsetIsSpreadSortedAndConsistent) {
     EXPECT_EQ(s.keypoints[k].pt, f->keypoints[i].pt);
     EXPECT_EQ(s.points[k], f->points[i]);
     EXPECT_EQ(cv::norm(s.descriptors.row(static_cast<int>(k)), f->descriptors.row(i), cv::NORM_L1), 0.0);
-    if (k > 0) EXPECT_GE(s.keypoints[k - 1].response, s.keypoints[k].response);
+    if (k > 0) {
+      EXPECT_GE(s.keypoints[k - 1].response, s.keypoints[k].response);
+    }
     subset_cells.insert(cell(s.keypoints[k].pt));
   }
   EXPECT_EQ(subset_cells, full_cells);

@@ -280,17 +280,10 @@ TEST(VisionRobustHomographyImages, MovingObjectsAreExcluded) {
 
 // Frames looking in opposite directions share nothing: a clear verdict per pair, no crash.
 TEST(VisionRobustHomographyImages, NoOverlapIsFlagged) {
-  FrameSpec a = DefaultSpec();
-  FrameSpec b = a;
-  b.angles = {180.0, 0.0, 0.0};
-  auto fa = SharedRenderer().Render(a);
-  auto fb = SharedRenderer().Render(b);
-  ASSERT_TRUE(fa && fb);
-  FeatureOptions fo;
-  fo.max_features = 2000;
-  auto f0 = DetectFeatures(fa->grey, fo);
-  auto f1 = DetectFeatures(fb->grey, fo);
-  ASSERT_TRUE(f0 && f1);
+  auto views = testing::RenderViewPair({180.0, 0.0, 0.0});
+  ASSERT_TRUE(views.has_value());
+  const Features* f0 = &views->f0;
+  const Features* f1 = &views->f1;
   for (RobustMethod method : {RobustMethod::kLmeds, RobustMethod::kMagsac}) {
     auto reg = RegisterPair(*f0, *f1, {}, Options(method));
     ASSERT_TRUE(reg.has_value());

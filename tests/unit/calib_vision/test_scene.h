@@ -6,8 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <optional>
 #include <vector>
 
+#include "calib/vision/features.h"
 #include "calib/vision/frame_renderer.h"
 #include "calib/vision/homography_fit.h"
 
@@ -28,6 +30,31 @@ inline FrameSpec DefaultSpec() {
   FrameSpec s;
   s.intrinsics = Intrinsics::SquarePixels(800.0, 327.0, 233.0);
   return s;
+}
+
+// DefaultSpec() and a second view of the shared scene at angles_b, with the features of both;
+// nullopt (after a test failure) when rendering or detection fails.
+struct ViewPair {
+  RenderedFrame a, b;
+  Features f0, f1;
+};
+inline std::optional<ViewPair> RenderViewPair(const PanTiltRoll& angles_b,
+                                              DetectorType detector = DetectorType::kSift) {
+  FrameSpec spec_a = DefaultSpec();
+  FrameSpec spec_b = spec_a;
+  spec_b.angles = angles_b;
+  auto fa = SharedRenderer().Render(spec_a);
+  auto fb = SharedRenderer().Render(spec_b);
+  EXPECT_TRUE(fa && fb);
+  if (!fa || !fb) return std::nullopt;
+  FeatureOptions fo;
+  fo.detector = detector;
+  fo.max_features = 2000;
+  auto f0 = DetectFeatures(fa->grey, fo);
+  auto f1 = DetectFeatures(fb->grey, fo);
+  EXPECT_TRUE(f0 && f1);
+  if (!f0 || !f1) return std::nullopt;
+  return ViewPair{std::move(*fa), std::move(*fb), std::move(*f0), std::move(*f1)};
 }
 
 inline double Median(std::vector<double> v) {
