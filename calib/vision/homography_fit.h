@@ -1,9 +1,8 @@
 // Least-squares homographies for the robust estimators of the front end: the normalised DLT of
 // Hartley, "Self-calibration of stationary cameras", Section 5.1, from point pairs (minimal
 // samples of four and the final fit over the inliers) and from line pairs (Kim-Hong, eq 19's
-// lines). Built on calib/geometry/homography.h when that library is part of the build
-// (PTZCAL_VISION_HAVE_GEOMETRY); otherwise on the front end's own normalised DLT with the same
-// conventions: rows (u0, v0, u1, v1), x1 ~ H x0, lines l1 ~ H^-T l0, det(H) = 1.
+// lines): calib/geometry/homography.h's, with its conventions: rows (u0, v0, u1, v1), x1 ~ H x0,
+// lines l1 ~ H^-T l0, det(H) = 1; and the one-way transfer error the estimators score with.
 #pragma once
 
 #include <Eigen/Core>
