@@ -151,8 +151,6 @@ void ComputeCovariance(ceres::Problem& problem, double& log_f0,
                        std::vector<std::array<double, 3>>& params, double sigma_sq,
                        const PanTiltRefineOptions& options, PanTiltRefineResult& out) {
   const double f0 = out.f0_px;
-
-  // Covariance of (log f0, frame blocks); the reference points are marginalised by Ceres.
   ceres::Covariance::Options cov_options;
   cov_options.algorithm_type = ceres::SPARSE_QR;
   cov_options.num_threads = 1;

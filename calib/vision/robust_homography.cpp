@@ -105,20 +105,16 @@ Result<RobustHomography> Lmeds(std::span<const Eigen::Vector4d> pairs, const Rob
   // probability prod_q w_q (w_q: inlier fraction of quadrant q, estimated from the best model so
   // far with the final rejection threshold), so after m trials with (1 - prod w_q)^m below
   // 1 - lmeds_confidence the least median is, with that confidence, an all-inlier model's.
-  std::vector<int> quadrant_of(pairs.size(), 0);
-  for (size_t q = 0; q < 4; ++q)
-    for (int i : sets[q]) quadrant_of[static_cast<size_t>(i)] = static_cast<int>(q);
   int trials_needed = o.lmeds_trials;
   auto update_trials_needed = [&](int done) {
     if (!(o.lmeds_confidence > 0.0)) return;
     const double threshold = std::max(o.lmeds_reject_factor * best, o.lmeds_min_threshold_px);
-    std::array<double, 4> inside{}, total{};
-    for (size_t i = 0; i < pairs.size(); ++i) {
-      total[static_cast<size_t>(quadrant_of[i])] += 1.0;
-      if (best_errors[i] <= threshold) inside[static_cast<size_t>(quadrant_of[i])] += 1.0;
-    }
     double p_good = 1.0;
-    for (size_t q = 0; q < 4; ++q) p_good *= total[q] > 0 ? inside[q] / total[q] : 0.0;
+    for (size_t q = 0; q < 4; ++q) {
+      int inside = 0;
+      for (int i : sets[q]) inside += best_errors[static_cast<size_t>(i)] <= threshold;
+      p_good *= sets[q].empty() ? 0.0 : static_cast<double>(inside) / static_cast<double>(sets[q].size());
+    }
     if (!(p_good > 0.0)) return;
     const int needed = p_good >= 1.0 ? 1 : static_cast<int>(std::ceil(std::log(1.0 - o.lmeds_confidence) / std::log1p(-p_good)));
     trials_needed = std::clamp(std::max(needed, done), std::min(o.lmeds_min_trials, o.lmeds_trials), o.lmeds_trials);

@@ -13,6 +13,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -413,9 +414,13 @@ void Server::HandleLine(Client& c, const std::string& line) {
 // drift monitor's watch, position subscribers); otherwise the loop sleeps until a descriptor is
 // ready, waking only for the systemd watchdog (at half its period), so an idle daemon costs
 // nothing.
+bool Server::AnyPositionSubscriber() const {
+  return std::any_of(clients_.begin(), clients_.end(),
+                     [](const auto& entry) { return entry.second->subscriptions.count("position") > 0; });
+}
+
 void Server::ArmTimer() {
-  bool fast = !move_waiters_.empty() || monitor_watch_.has_value();
-  for (auto& [id, c] : clients_) fast = fast || c->subscriptions.count("position");
+  const bool fast = !move_waiters_.empty() || monitor_watch_.has_value() || AnyPositionSubscriber();
   const int64_t period_ns = fast                ? kTimerPeriodMs * 1000000LL
                             : watchdog_usec_ > 0 ? static_cast<int64_t>(watchdog_usec_) * 500LL
                                                  : 0;
@@ -437,10 +442,8 @@ void Server::OnTimer() {
   PollMoveWaiters();
   PollMonitor();
   // Position events for subscribers, published when the position changes.
-  bool want = false;
-  for (auto& [id, c] : clients_) want = want || c->subscriptions.count("position");
   static int64_t last_query_ms = 0;
-  if (want && !position_query_pending_ && now - last_query_ms >= 200) {
+  if (AnyPositionSubscriber() && !position_query_pending_ && now - last_query_ms >= 200) {
     last_query_ms = now;
     position_query_pending_ = true;
     worker_->Post([this](Devices& d) {

@@ -73,6 +73,7 @@ class Server {
   void Send(int client_id, const std::string& line);
   void Broadcast(const std::string& topic, const std::string& line, int except_client = 0);
   void HandleLine(Client& c, const std::string& line);
+  bool AnyPositionSubscriber() const;
   void ArmTimer();
   void OnTimer();
 
