@@ -71,6 +71,46 @@ void BM_HartleyLinear(benchmark::State& state) {
 }
 BENCHMARK(BM_HartleyLinear)->Arg(2)->Arg(10)->Unit(benchmark::kMicrosecond);
 
+void BM_HomographyCovariance(benchmark::State& state) {
+  const auto pairs = NoisyPairs(static_cast<int>(state.range(0)), 1);
+  const auto h = HomographyFromPoints(pairs);
+  for (auto _ : state) {
+    auto c = HomographyCovariance(*h, pairs);
+    benchmark::DoNotOptimize(c);
+  }
+}
+BENCHMARK(BM_HomographyCovariance)->Arg(100)->Unit(benchmark::kMicrosecond);
+
+// The weighted form on every pair of `range(0)` views (3: Hartley Table 3), 100 noisy matches per
+// pair; the covariances are computed once, outside the loop.
+void BM_HartleyWeighted(benchmark::State& state) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> a(-10.0, 10.0);
+  std::normal_distribution<double> g(0.0, 0.5);
+  std::uniform_real_distribution<double> u(0.0, 640.0), v(0.0, 480.0);
+  const int n = static_cast<int>(state.range(0));
+  std::vector<Eigen::Matrix3d> orient{Eigen::Matrix3d::Identity()};
+  for (int j = 1; j < n; ++j) orient.push_back(OrientationFromPanTiltRollDeg({a(rng), a(rng), a(rng)}));
+  std::vector<PairwiseHomography> edges;
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j) {
+      const Eigen::Matrix3d h = kK.K() * orient[j].transpose() * orient[i] * kK.K().inverse();
+      std::vector<Eigen::Vector4d> pairs;
+      for (int k = 0; k < 100; ++k) {
+        const Eigen::Vector2d p(u(rng), v(rng));
+        const Eigen::Vector2d q = (h * p.homogeneous()).hnormalized();
+        pairs.emplace_back(p.x() + g(rng), p.y() + g(rng), q.x() + g(rng), q.y() + g(rng));
+      }
+      const auto fit = HomographyFromPoints(pairs);
+      edges.push_back({i, j, *fit, 100, *HomographyCovariance(*fit, pairs)});
+    }
+  for (auto _ : state) {
+    auto r = CalibrateRotatingWeighted(n, edges, {kSize});
+    benchmark::DoNotOptimize(r);
+  }
+}
+BENCHMARK(BM_HartleyWeighted)->Arg(3)->Arg(5)->Unit(benchmark::kMicrosecond);
+
 void BM_TwoView(benchmark::State& state) {
   const Eigen::Matrix3d h = Homography(OrientationFromPanTiltRollDeg({12.0, 5.0, 2.0}));
   TwoViewOptions o;

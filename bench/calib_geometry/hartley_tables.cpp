@@ -45,31 +45,47 @@ void PrintRotating(const char* title, const hx::MultiViewSetup& setup, const std
 
 void PrintTable3(uint64_t seed) {
   std::printf("\nTable 3: 100 runs, 3 views within 10 deg, Choleski (linear) algorithm\n");
-  std::printf("%6s %-5s | %8s %8s %7s %7s %6s | %8s %8s %7s %7s %6s\n", "noise", "stat", "k_u",
-              "k_v", "p_u", "p_v", "skew", "paper", "k_v", "p_u", "p_v", "skew");
+  std::printf("  Section 6 = Hartley's equations from the chained homographies of view 0, unweighted;\n"
+              "  weighted = the same equations from all three pairwise DLTs, each weighted by its\n"
+              "  homography's covariance (CalibrateRotatingWeighted). Seeds %llu-%llu.\n",
+              static_cast<unsigned long long>(seed), static_cast<unsigned long long>(seed + 99));
+  std::printf("%6s %-9s %-5s | %8s %8s %7s %7s %6s | %8s %8s %7s %7s %6s\n", "noise", "method",
+              "stat", "k_u", "k_v", "p_u", "p_v", "skew", "paper", "k_v", "p_u", "p_v", "skew");
   const double paper[2][2][5] = {{{997.6, 997.8, 0.9, -1.1, -0.1}, {24.5, 24.3, 7.5, 8.7, 1.0}},
                                  {{1005.7, 1006.3, -1.8, -0.5, -0.1}, {81.9, 92.1, 24.4, 4.4, 8.5}}};
   for (int ni = 0; ni < 2; ++ni) {
     const double noise = ni == 0 ? 1.0 : 2.0;
-    const hx::Table3Statistics st = hx::RunTable3(noise, seed, 100);
-    const double* mean = st.mean;
-    const double* sd = st.sigma;
-    std::printf("%6.1f %-5s | %8.1f %8.1f %7.1f %7.1f %6.1f | %8.1f %8.1f %7.1f %7.1f %6.1f\n",
-                noise, "mean", mean[0], mean[1], mean[2], mean[3], mean[4], paper[ni][0][0],
-                paper[ni][0][1], paper[ni][0][2], paper[ni][0][3], paper[ni][0][4]);
-    std::printf("%6s %-5s | %8.1f %8.1f %7.1f %7.1f %6.1f | %8.1f %8.1f %7.1f %7.1f %6.1f\n", "",
-                "sigma", sd[0], sd[1], sd[2], sd[3], sd[4], paper[ni][1][0], paper[ni][1][1],
-                paper[ni][1][2], paper[ni][1][3], paper[ni][1][4]);
-    std::printf("%6s over %d runs; %d flagged focal-unobservable (near-exceptional, Section 12), "
-                "%d failed; k_u median %.1f, robust sigma %.1f, %d runs off by > 15%%\n",
-                "", st.ok, st.flagged, st.failed, st.ku_median, st.ku_robust_sigma, st.ku_far);
+    for (const auto method : {hx::LinearMethod::kSection6, hx::LinearMethod::kWeighted}) {
+      const char* name = method == hx::LinearMethod::kWeighted ? "weighted" : "Section 6";
+      const hx::Table3Statistics st = hx::RunTable3(noise, seed, 100, method);
+      const double* mean = st.mean;
+      const double* sd = st.sigma;
+      std::printf("%6.1f %-9s %-5s | %8.1f %8.1f %7.1f %7.1f %6.1f | %8.1f %8.1f %7.1f %7.1f %6.1f\n",
+                  noise, name, "mean", mean[0], mean[1], mean[2], mean[3], mean[4], paper[ni][0][0],
+                  paper[ni][0][1], paper[ni][0][2], paper[ni][0][3], paper[ni][0][4]);
+      std::printf("%6s %-9s %-5s | %8.1f %8.1f %7.1f %7.1f %6.1f | %8.1f %8.1f %7.1f %7.1f %6.1f\n",
+                  "", "", "sigma", sd[0], sd[1], sd[2], sd[3], sd[4], paper[ni][1][0],
+                  paper[ni][1][1], paper[ni][1][2], paper[ni][1][3], paper[ni][1][4]);
+      std::printf("%6s over %d runs; %d flagged focal-unobservable (near-exceptional, Section 12), "
+                  "%d failed; k_u median %.1f, robust sigma %.1f, %d runs off by > 15%%\n",
+                  "", st.ok, st.flagged, st.failed, st.ku_median, st.ku_robust_sigma, st.ku_far);
+    }
   }
-  // 100 runs leave the plain sigma at the mercy of one or two draws: the same at 1000 seeds.
-  const hx::Table3Statistics big = hx::RunTable3(1.0, seed, 1000);
-  std::printf("%6.1f 1000 runs: k_u mean %.1f sigma %.1f over %d runs, %d flagged, %d failed, %d "
-              "off by > 15%%, robust sigma %.1f\n",
-              1.0, big.mean[0], big.sigma[0], big.ok, big.flagged, big.failed, big.ku_far,
-              big.ku_robust_sigma);
+  // 100 runs leave the plain sigma at the mercy of one or two draws: every block of 100 seeds of
+  // the next 1000, and all 1000 together.
+  std::printf("\nTable 3 at noise 1.0 over ten blocks of 100 seeds (k_u mean / sigma):\n");
+  std::printf("%-13s | %-17s | %-17s\n", "seeds", "Section 6", "weighted");
+  for (int block = 0; block <= 10; ++block) {
+    const uint64_t first = seed + (block == 10 ? 0 : 100 * block);
+    const int runs = block == 10 ? 1000 : 100;
+    const auto a = hx::RunTable3(1.0, first, runs, hx::LinearMethod::kSection6);
+    const auto b = hx::RunTable3(1.0, first, runs, hx::LinearMethod::kWeighted);
+    char label[32];
+    std::snprintf(label, sizeof label, "%llu-%llu", static_cast<unsigned long long>(first),
+                  static_cast<unsigned long long>(first + runs - 1));
+    std::printf("%-13s | %7.1f / %6.1f  | %7.1f / %6.1f   (%d + %d flagged)\n", label, a.mean[0],
+                a.sigma[0], b.mean[0], b.sigma[0], a.flagged, b.flagged);
+  }
 }
 
 void PrintTable8(uint64_t seed) {

@@ -33,6 +33,10 @@ struct PairwiseHomography {
   int to = 0;
   Eigen::Matrix3d to_from_from = Eigen::Matrix3d::Identity();
   int num_matches = 0;
+  // Optional first-order covariance of vec(det-normalised to_from_from), column-major
+  // (HomographyCovariance in homography.h). Chaining ignores it; CalibrateRotatingWeighted
+  // (hartley_rotating.h) weights its equations by it.
+  std::optional<Eigen::Matrix<double, 9, 9>> covariance;
 };
 
 struct ChainOptions {

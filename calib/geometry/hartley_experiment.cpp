@@ -131,12 +131,29 @@ Result<RotatingCalibration> RunRotatingLinear(const Configuration& config, doubl
   return CalibrateRotatingLinear(hs, ro);
 }
 
-Table3Statistics RunTable3(double sigma, uint64_t first_seed, int runs) {
+Result<RotatingCalibration> RunRotatingWeighted(const Configuration& config, double sigma) {
+  std::vector<PairwiseHomography> edges;
+  for (const ImagePairMatches& m : config.Matches(sigma)) {
+    if (m.points.size() < 8) continue;
+    auto h = HomographyFromPoints(m.points);
+    if (!h) continue;  // a pair the DLT cannot use; the rest may still connect every view
+    auto cov = HomographyCovariance(*h, m.points);
+    if (!cov) continue;
+    edges.push_back({m.image_a, m.image_b, *h, static_cast<int>(m.points.size()), *cov});
+  }
+  RotatingLinearOptions ro;
+  ro.image_size = kImageSize;
+  return CalibrateRotatingWeighted(static_cast<int>(config.views.size()), edges, ro);
+}
+
+Table3Statistics RunTable3(double sigma, uint64_t first_seed, int runs, LinearMethod method) {
   Table3Statistics st;
   double sum[5] = {0}, sum_sq[5] = {0};
   std::vector<double> ku;
   for (int run = 0; run < runs; ++run) {
-    auto r = RunRotatingLinear(MakeMultiView({}, first_seed + run), sigma);
+    const Configuration config = MakeMultiView({}, first_seed + run);
+    auto r = method == LinearMethod::kWeighted ? RunRotatingWeighted(config, sigma)
+                                               : RunRotatingLinear(config, sigma);
     if (!r) {
       ++st.failed;
       continue;

@@ -63,6 +63,15 @@ Configuration MakeTwoView(const TwoViewSetup& setup, uint64_t seed);
 // Section 5.2 chaining from view 0 (the reference) then Section 6.
 Result<RotatingCalibration> RunRotatingLinear(const Configuration& config, double sigma);
 
+// A DLT homography and its covariance (residual-scaled) for every pair of views sharing at
+// least 8 matches, then the weighted Section 6 (CalibrateRotatingWeighted) over all of them.
+Result<RotatingCalibration> RunRotatingWeighted(const Configuration& config, double sigma);
+
+enum class LinearMethod {
+  kSection6,  // RunRotatingLinear: Hartley's equations as printed, homographies from view 0
+  kWeighted,  // RunRotatingWeighted
+};
+
 // Table 3: `runs` configurations (seeds first_seed, first_seed + 1, ...) of the 3-view, 10 deg
 // protocol at one noise level. Statistics are over the runs that succeed with the focal length
 // observable; runs flagged near-exceptional (unobservable non-empty, Section 12) and failed runs
@@ -76,7 +85,7 @@ struct Table3Statistics {
   double ku_robust_sigma = 0.0;  // half the 16-84 percentile range of k_u
   int ku_far = 0;                // unflagged runs with |k_u - 1000| > 150 (15%)
 };
-Table3Statistics RunTable3(double sigma, uint64_t first_seed, int runs);
+Table3Statistics RunTable3(double sigma, uint64_t first_seed, int runs, LinearMethod method);
 
 // Section 5.1 DLT between views 0 and 1 then Section 11.
 Result<TwoViewCalibration> RunTwoView(const Configuration& config, double sigma,

@@ -13,6 +13,13 @@
 // sensitivity of the null vector of the system to perturbations (1 / s_i along each right
 // singular vector) and a noise level estimated from the residual s_6. When the focal length is
 // not significantly determined, "focal" (and fx, fy, skew) are listed as unobservable.
+//
+// CalibrateRotatingWeighted is the same linear method in generalised-least-squares form: eq 4
+// holds for the homography between ANY two views (H_ba = K R_ab K^-1), so it takes every pairwise
+// homography the matches give, and weights each one's equations by the inverse covariance they
+// inherit from that homography's first-order covariance (Mahalanobis weights, re-computed from
+// the current C a few times, as in renormalisation / FNS). Unweighted, the perspective entries of a
+// DLT homography, the noisiest and the ones that carry the focal length, count like the others.
 #pragma once
 
 #include <Eigen/Core>
@@ -22,6 +29,7 @@
 
 #include "calib/core/camera_model.h"
 #include "calib/core/error.h"
+#include "calib/geometry/chaining.h"
 
 namespace ptzcal::calib {
 
@@ -40,6 +48,9 @@ struct RotatingLinearOptions {
   // family K diag(alpha, alpha, 1)) at three standard deviations. It is a significance test, not
   // an accuracy requirement; callers wanting a given accuracy should read focal_rel_sigma.
   double max_focal_rel_sigma = 1.0 / 6.0;
+  // CalibrateRotatingWeighted: re-weighting rounds after the unweighted start (each re-computes
+  // the weights from the current C); it stops early once C changes by less than 1e-12.
+  int gls_iterations = 5;
 };
 
 struct RotatingCalibration {
@@ -62,7 +73,12 @@ struct RotatingCalibration {
   // dimensions, which a DLT homography is not (its perspective entries are the noisiest), so it
   // underestimates: over the Table 3 protocol the actual error is about twice this (measured in
   // docs/geometry.md). 0 on exact data.
+  // CalibrateRotatingWeighted: sqrt(g^T cov(a) g) / k with cov(a) the pseudo-inverse of the
+  // weighted normal matrix in the tangent of |a| = 1 (the homography covariances carry the
+  // noise level), so no isotropy is assumed.
   double focal_rel_sigma = 0.0;
+  // CalibrateRotatingWeighted: the number of view pairs whose equations were used.
+  int num_equation_sets = 0;
 };
 
 // h_from_ref[j]: x_{j+1} ~ H x_0 in pixels. Errors: kTooFewPoints (fewer than 2 homographies),
@@ -72,6 +88,17 @@ struct RotatingCalibration {
 // an ok result with `unobservable` = {focal, fx, fy, skew} (focal_rel_sigma >= the option).
 Result<RotatingCalibration> CalibrateRotatingLinear(std::span<const Eigen::Matrix3d> h_from_ref,
                                                     const RotatingLinearOptions& options);
+
+// The weighted form over a graph of pairwise homographies between num_images views (every edge's
+// to_from_from maps view `from` to view `to`; either direction). When every edge carries a
+// covariance, the equations are weighted by it (see the top of this file); when none does, all
+// edges count alike (some but not all: kInvalidArgument). View 0 is the reference of
+// ref_from_cam, reached through ChainHomographies (chaining.h). Errors as
+// CalibrateRotatingLinear, plus kInvalidArgument (an index out of range, an edge from a view to
+// itself, num_images < 3) and kTooFewPoints (a view not connected to view 0).
+Result<RotatingCalibration> CalibrateRotatingWeighted(int num_images,
+                                                      std::span<const PairwiseHomography> edges,
+                                                      const RotatingLinearOptions& options);
 
 // Upper-triangular K with positive diagonal and K K^T = c (c symmetric); K normalised to
 // K(2,2) = 1 is what Intrinsics::FromK reads. kNotPositiveDefinite unless c is positive definite

@@ -240,6 +240,62 @@ Result<Eigen::Matrix3d> HomographyFromLines(std::span<const LinePair> pairs) {
   return NormalizeDeterminant(t1.inverse() * g->transpose() * t0);
 }
 
+Result<Eigen::Matrix<double, 9, 9>> HomographyCovariance(const Eigen::Matrix3d& h_in,
+                                                         std::span<const Eigen::Vector4d> pairs,
+                                                         std::optional<double> sigma_px) {
+  using Matrix9d = Eigen::Matrix<double, 9, 9>;
+  using Vector9d = Eigen::Matrix<double, 9, 1>;
+  const int n = static_cast<int>(pairs.size());
+  const int min_pairs = sigma_px ? 4 : 5;
+  if (n < min_pairs)
+    return MakeError(Errc::kTooFewPoints, "a homography covariance needs at least " +
+                                              std::to_string(min_pairs) + " point pairs, got " +
+                                              std::to_string(n));
+  if (sigma_px && !(std::isfinite(*sigma_px) && *sigma_px >= 0.0))
+    return MakeError(Errc::kInvalidArgument, "sigma_px must be finite and >= 0");
+  auto hn = NormalizeDeterminant(h_in);
+  if (!hn) return std::unexpected(hn.error());
+  const Eigen::Matrix3d& h = *hn;
+  Matrix9d fisher = Matrix9d::Zero();
+  double weighted_sq = 0.0;
+  for (int i = 0; i < n; ++i) {
+    if (!pairs[i].allFinite())
+      return MakeError(Errc::kNonFinite, "point pair " + std::to_string(i) + " is not finite");
+    const Eigen::Vector3d x = pairs[i].head<2>().homogeneous();
+    const Eigen::Vector3d y = h * x;
+    if (!(std::abs(y.z()) > 1e-12 * y.norm()))
+      return MakeError(Errc::kDegenerateInput,
+                       "point pair " + std::to_string(i) + " is mapped to infinity");
+    const double w = y.z();
+    Eigen::Matrix<double, 2, 3> dproj;
+    dproj << 1.0 / w, 0.0, -y.x() / (w * w), 0.0, 1.0 / w, -y.y() / (w * w);
+    // d(Hx)/d vec(H): column c*3+r (column-major) is e_r x_c.
+    Eigen::Matrix<double, 2, 9> jh;
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r) jh.col(3 * c + r) = dproj.col(r) * x(c);
+    const Eigen::Matrix2d b = dproj * h.leftCols<2>();
+    const Eigen::Matrix2d s_inv = (Eigen::Matrix2d::Identity() + b * b.transpose()).inverse();
+    fisher += jh.transpose() * s_inv * jh;
+    const Eigen::Vector2d r = pairs[i].tail<2>() - y.head<2>() / w;
+    weighted_sq += r.dot(s_inv * r);
+  }
+  const double var = sigma_px ? *sigma_px * *sigma_px : weighted_sq / (2.0 * n - 8.0);
+  // The scale of H is not observed: vec(H) spans the null space; invert the other 8 directions.
+  const Eigen::SelfAdjointEigenSolver<Matrix9d> es(fisher);
+  const Eigen::Matrix<double, 9, 1> ev = es.eigenvalues();
+  if (!(ev(8) > 0.0) || !(ev(1) > kEigenRatioTol * ev(8)))
+    return MakeError(Errc::kDegenerateInput,
+                     "the homography is not determined by these pairs (rank-deficient information)");
+  Matrix9d cov = Matrix9d::Zero();
+  for (int i = 1; i < 9; ++i) cov += es.eigenvectors().col(i) * es.eigenvectors().col(i).transpose() / ev(i);
+  // det(H) = 1: d(H det^-1/3) = dH - H tr(H^-1 dH) / 3, which also removes the scale direction.
+  const Eigen::Matrix3d h_inv_t = h.inverse().transpose();
+  const Vector9d vh = Eigen::Map<const Vector9d>(h.data());
+  const Vector9d vq = Eigen::Map<const Vector9d>(h_inv_t.data());
+  const Matrix9d normalise = Matrix9d::Identity() - vh * vq.transpose() / 3.0;
+  return Matrix9d(var * normalise * cov * normalise.transpose());
+}
+
 double TransferErrorSq(const Eigen::Matrix3d& h, const Eigen::Vector4d& pair) {
   const Eigen::Vector3d x = h * pair.head<2>().homogeneous();
   if (!(std::abs(x.z()) > 1e-15 * x.norm())) return std::numeric_limits<double>::infinity();

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <span>
 
 #include "calib/core/error.h"
@@ -44,6 +45,20 @@ double SymmetricTransferErrorSq(const Eigen::Matrix3d& h, const Eigen::Vector4d&
 // Scales h to det = 1 by the real cube root of det(h) (sign included). kDegenerateInput when h is
 // singular or non-finite.
 Result<Eigen::Matrix3d> NormalizeDeterminant(const Eigen::Matrix3d& h);
+
+// First-order covariance of vec(H) (column-major) of the homography fitted to the pairs, for
+// i.i.d. noise of sigma_px on each coordinate of both images: the inverse of the Fisher
+// information sum_i J_i^T (I + B_i B_i^T)^-1 J_i of the one-way transfer residual (J_i its
+// derivative by the entries of H, B_i by the source point, so noise in image 0 counts too),
+// taken in the 8 directions that change the mapping, then carried through the det = 1
+// normalisation (the result is the covariance of NormalizeDeterminant(h)). sigma_px nullopt:
+// estimated from the residuals, sum_i r_i^T (I + B_i B_i^T)^-1 r_i / (2n - 8). Exact data give
+// a zero matrix. Used to weight Hartley's Section 6 equations (hartley_rotating.h). Errors:
+// kTooFewPoints (< 4 pairs; < 5 when sigma is estimated), kNonFinite, kDegenerateInput (h
+// singular, a point mapped to infinity, or a Fisher information of rank < 8).
+Result<Eigen::Matrix<double, 9, 9>> HomographyCovariance(const Eigen::Matrix3d& h,
+                                                         std::span<const Eigen::Vector4d> pairs,
+                                                         std::optional<double> sigma_px = std::nullopt);
 
 // Root-mean-square of the one-way transfer error over the pairs, in px (0 for no pairs).
 double RmsTransferError(const Eigen::Matrix3d& h, std::span<const Eigen::Vector4d> pairs);

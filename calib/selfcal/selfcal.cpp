@@ -157,14 +157,36 @@ ProblemResult ConstantK(const MatchProblem& p, Method m, const Intrinsics& k,
   return r;
 }
 
+// Fewer matches than this in a pair: its residual variance (2n - 8 dof) is too rough to weight by.
+constexpr size_t kMinWeightedPairPoints = 8;
+
 ProblemResult SolveRotatingLinear(const MatchProblem& p, const internal::Links& links) {
   const std::string_view name = ToString(Method::kRotatingLinear);
   if (p.frames.size() < 3)
     return Failure(p, name, "too few points: needs at least 3 frames (2 homographies), got " +
                                 std::to_string(p.frames.size()));
-  std::vector<Eigen::Matrix3d> hs(links.h_from_ref.begin() + 1, links.h_from_ref.end());
   RotatingLinearOptions opts;
   opts.image_size = p.image_size;
+  // The weighted form (every pair's own DLT, weighted by its covariance) when every pair gives
+  // one; Hartley's equations on the chained transforms otherwise.
+  std::vector<PairwiseHomography> edges;
+  for (const auto& pair : p.pairs) {
+    const int a = p.FrameIndex(pair.from), b = p.FrameIndex(pair.to);
+    if (a < 0 || b < 0 || a == b || pair.points.size() < kMinWeightedPairPoints) break;
+    auto h = HomographyFromPoints(pair.points);
+    if (!h) break;
+    auto cov = HomographyCovariance(*h, pair.points);
+    if (!cov) break;
+    edges.push_back({a, b, *h, static_cast<int>(pair.points.size()), *cov});
+  }
+  if (!edges.empty() && edges.size() == p.pairs.size()) {
+    auto w = CalibrateRotatingWeighted(static_cast<int>(p.frames.size()), edges, opts);
+    if (!w) return Failure(p, name, w.error().ToString());
+    if (w->ref_from_cam.size() != p.frames.size())
+      return Failure(p, name, "solver failure: rotating-linear returned a wrong number of rotations");
+    return ConstantK(p, Method::kRotatingLinear, w->intrinsics, w->ref_from_cam, w->unobservable);
+  }
+  std::vector<Eigen::Matrix3d> hs(links.h_from_ref.begin() + 1, links.h_from_ref.end());
   auto c = CalibrateRotatingLinear(hs, opts);
   if (!c) return Failure(p, name, c.error().ToString());
   if (c->ref_from_cam.size() != p.frames.size())

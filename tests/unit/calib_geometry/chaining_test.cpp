@@ -149,10 +149,10 @@ TEST(ChainHomographies, OrderingRuleAndComposition) {
     return Eigen::Matrix3d(k.K() * orient[to].transpose() * orient[from] * k.K().inverse());
   };
   // Edges in both directions and with arbitrary scale, as callers may give them.
-  std::vector<PairwiseHomography> edges{{0, 1, 3.0 * h(1, 0), 10},
-                                        {2, 1, h(1, 2), 50},
-                                        {2, 3, -2.0 * h(3, 2), 40},
-                                        {3, 0, h(0, 3), 5}};
+  std::vector<PairwiseHomography> edges{{0, 1, 3.0 * h(1, 0), 10, std::nullopt},
+                                        {2, 1, h(1, 2), 50, std::nullopt},
+                                        {2, 3, -2.0 * h(3, 2), 40, std::nullopt},
+                                        {3, 0, h(0, 3), 5, std::nullopt}};
   auto chain = ChainHomographies(4, edges);
   ASSERT_TRUE(chain.has_value()) << chain.error().ToString();
   EXPECT_EQ(chain->reference, 2);
@@ -167,12 +167,12 @@ TEST(ChainHomographies, OrderingRuleAndComposition) {
 }
 
 TEST(ChainHomographies, Degenerate) {
-  std::vector<PairwiseHomography> singular{{0, 1, Eigen::Matrix3d::Zero(), 10}};
+  std::vector<PairwiseHomography> singular{{0, 1, Eigen::Matrix3d::Zero(), 10, std::nullopt}};
   EXPECT_EQ(ChainHomographies(2, singular).error().code, Errc::kDegenerateInput);
-  std::vector<PairwiseHomography> out_of_range{{0, 2, Eigen::Matrix3d::Identity(), 10}};
+  std::vector<PairwiseHomography> out_of_range{{0, 2, Eigen::Matrix3d::Identity(), 10, std::nullopt}};
   EXPECT_EQ(ChainHomographies(2, out_of_range).error().code, Errc::kInvalidArgument);
   auto chain = ChainHomographies(3, std::vector<PairwiseHomography>{
-                                        {0, 1, Eigen::Matrix3d::Identity(), 10}});
+                                        {0, 1, Eigen::Matrix3d::Identity(), 10, std::nullopt}});
   ASSERT_TRUE(chain.has_value());
   EXPECT_THAT(chain->unreachable, ElementsAre(2));
 }

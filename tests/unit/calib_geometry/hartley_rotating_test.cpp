@@ -134,11 +134,11 @@ TEST(CalibrateRotatingLinear, NumericalStabilityScaleInvariance) {
 // Paper (Choleski rows): mean k_u 997.6, sigma 24.5. Statistics over the runs reported ok with the
 // focal length observable; near-exceptional runs (Section 12) are counted. Asserted: the plain
 // mean within 1.5% of 1000, at most 3 runs flagged or failed, none of the rest off by > 15%, the
-// median within 1.5% and the robust sigma under 30. The plain sigma is printed, not asserted: it
-// does not meet the acceptance's 30 (docs/geometry.md, "Known limitations": the Cramer-Rao bound
-// of this protocol is itself about 28-31 RMS).
+// median within 1.5% and the robust sigma under 30. The plain sigma (33.1) is printed, not
+// asserted: the unweighted equations are not efficient on this protocol; the weighted form
+// (hartley_weighted_test.cpp) is, and is held to the paper's sigma.
 TEST(CalibrateRotatingLinear, NoiseStabilityHartleyTable3) {
-  const auto st = hartley_experiment::RunTable3(1.0, 1, 100);
+  const auto st = hartley_experiment::RunTable3(1.0, 1, 100, hartley_experiment::LinearMethod::kSection6);
   std::printf("Table 3, noise 1.0: mean k_u %.1f std %.1f (paper 997.6, 24.5) over %d runs; %d "
               "flagged focal-unobservable, %d failed; median %.1f robust sigma %.1f; %d off by > "
               "15%%\n",

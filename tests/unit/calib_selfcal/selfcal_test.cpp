@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calib/core/rotation.h"
+#include "calib/geometry/hartley_experiment.h"
 #include "calib/selfcal/synthetic_problem.h"
 #include "tests/support/eigen_matchers.h"
 
@@ -310,6 +311,31 @@ TEST(SelfcalTest, ThreePointsIsAnErrorAndOtherProblemsAreStillSolved) {
       EXPECT_THAT(results.results[1].error, HasSubstr("exactly 2 frames"));
     }
   }
+}
+
+// With noise, rotating-linear is the weighted form over the file's pairs: the same K as the
+// library's CalibrateRotatingWeighted on the same matches (Hartley Table 3 configuration), and a
+// different one from Hartley's unweighted equations on the chained transforms.
+TEST(SelfcalTest, RotatingLinearWeighsEveryPairByItsCovariance) {
+  namespace hx = hartley_experiment;
+  const hx::Configuration config = hx::MakeMultiView({}, 2);
+  io::MatchProblem p;
+  p.id = "table3";
+  p.image_size = hx::kImageSize;
+  for (const auto& v : config.views) p.frames.push_back({v.id, {}, {}});
+  for (const auto& m : config.Matches(1.0)) {
+    ASSERT_GE(m.points.size(), 8u);
+    p.pairs.push_back({config.views[m.image_a].id, config.views[m.image_b].id, m.points});
+  }
+  ASSERT_EQ(p.pairs.size(), 3u);
+  const io::ProblemResult r = Solve(p, Method::kRotatingLinear);
+  ASSERT_TRUE(r.ok) << r.error;
+  auto weighted = hx::RunRotatingWeighted(config, 1.0);
+  auto section6 = hx::RunRotatingLinear(config, 1.0);
+  ASSERT_TRUE(weighted && section6);
+  EXPECT_NEAR(r.frames[0].intrinsics.fx, weighted->intrinsics.fx, 1e-9 * weighted->intrinsics.fx);
+  EXPECT_NEAR(r.frames[0].intrinsics.cy, weighted->intrinsics.cy, 1e-9 * weighted->intrinsics.fx);
+  EXPECT_GT(std::abs(weighted->intrinsics.fx - section6->intrinsics.fx), 1e-3);
 }
 
 TEST(SelfcalTest, RotatingLinearNeedsThreeFrames) {
