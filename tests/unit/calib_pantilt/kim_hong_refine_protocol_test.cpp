@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <vector>
@@ -136,6 +137,21 @@ TEST_P(KimHongSmallAngle, F0PoorlyDeterminedRatioKept) {
   EXPECT_EQ(s.matching_error_worse, 0);
   if (deg < 0.15) {
     EXPECT_EQ(s.poorly_determined, kTrials);
+  } else {
+    // At 0.2-0.3 deg about 1-3% of noise draws honestly look like a larger rotation of a shorter
+    // lens (f0 ~ 600 +- 15%, see below); 10 of 200 is over 3 binomial sd above that rate.
+    EXPECT_GE(s.poorly_determined, kTrials - 10);
+  }
+  // What the flag claims is true of the estimator: f0 scatters by more than 20% over the trials.
+  if (deg > 0.0) {
+    double sum = 0.0, sum_sq = 0.0;
+    for (double f : s.trial_f0_px) {
+      sum += f;
+      sum_sq += f * f;
+    }
+    const double n = static_cast<double>(s.trial_f0_px.size());
+    const double spread = std::sqrt(std::max(0.0, sum_sq / n - (sum / n) * (sum / n)));
+    EXPECT_GT(spread, 0.2 * p.f0_px) << deg << " deg";
   }
   std::printf("%.2f deg: f0 flagged poorly determined in %d of %d trials\n", deg,
               s.poorly_determined, kTrials);
