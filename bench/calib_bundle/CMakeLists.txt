@@ -2,7 +2,7 @@
 # and Google Benchmark timings.
 ptzcal_add_benchmark(calib_bundle_harness HARNESS
   SRCS bundle_harness.cpp
-  DEPS ptzcal_calib_bundle)
+  DEPS ptzcal_calib_bundle ptzcal_calib_geometry_experiment)
 ptzcal_add_benchmark(calib_bundle_bench
   SRCS bundle_bench.cpp
   DEPS ptzcal_calib_bundle)

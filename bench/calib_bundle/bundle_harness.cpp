@@ -1,11 +1,13 @@
 // Paper-reproduction harness for the rotating-camera bundle: Hartley, "Self-calibration of
-// stationary cameras", Tables 2 and 5 (Levenberg-Marquardt, 3 and 10 views), Table 8 (LM column,
+// stationary cameras", Tables 2 and 5 (Levenberg-Marquardt, 3 and 10 views), Table 3's Marquardt
+// rows (100 runs, 3 views), Table 8 (LM column,
 // two views, k_u = k_v, zero skew), the known-rotation experiment of Section 13, and the
 // Cramer-Rao table (Monte-Carlo RMSE of fx over 200 runs / CRB at sigma 0.5 and 1.0 px on the
 // 10-view set-up). Prints our numbers beside the paper's. Hartley initialises LM from his linear
 // method; here every run starts from the truth perturbed (focal +-3%, principal point +-6 px,
 // rotations 0.5 deg), so the rows measure the ML estimate, not the initialisation. Hartley's
 // single-run rows depend on his particular noise draw: compare the trend, not the digits.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -13,6 +15,7 @@
 
 #include "calib/bundle/bundle_scenes.h"
 #include "calib/bundle/rotating_bundle.h"
+#include "calib/geometry/hartley_experiment.h"
 #include "tests/unit/calib_bundle/crb.h"
 
 namespace ptzcal::calib {
@@ -155,6 +158,71 @@ void CramerRaoTable() {
   }
 }
 
+// Table 3's Marquardt rows: the same 100 configurations (seeds 1-100) and noise as the linear
+// rows of bench_hartley_tables, LM started from the weighted linear method, as Hartley starts it
+// from his. Runs whose start is flagged focal-unobservable or fails are counted, not refined.
+void Table3Marquardt() {
+  namespace hx = hartley_experiment;
+  std::printf("\nHartley Table 3 (Marquardt rows): 100 runs, 3 views within 10 deg, full K, started "
+              "from the weighted linear method (ours | paper)\n");
+  std::printf("%6s %-5s | %8s %8s %7s %7s %6s | %8s %8s %7s %7s %6s\n", "noise", "stat", "k_u", "k_v",
+              "p_u", "p_v", "skew", "paper", "k_v", "p_u", "p_v", "skew");
+  const double paper[2][2][5] = {{{1016.2, 1016.4, 5.6, -13.0, -0.2}, {29.1, 29.2, 7.5, 14.7, 0.9}},
+                                 {{979.4, 976.1, 18.5, -1.1, -4.2}, {44.0, 45.2, 15.2, 2.8, 7.5}}};
+  for (int ni = 0; ni < 2; ++ni) {
+    const double noise = ni == 0 ? 1.0 : 2.0;
+    double sum[5] = {0}, sum_sq[5] = {0};
+    int n = 0, skipped = 0;
+    for (uint64_t seed = 1; seed <= 100; ++seed) {
+      const hx::Configuration c = hx::MakeMultiView({}, seed);
+      const auto lin = hx::RunRotatingWeighted(c, noise);
+      if (!lin || !lin->unobservable.empty()) {
+        ++skipped;
+        continue;
+      }
+      RotatingBundleProblem p;
+      p.image_size = hx::kImageSize;
+      p.groups.push_back({lin->intrinsics, {}});
+      for (size_t v = 0; v < c.views.size(); ++v) {
+        BundleFrame f;
+        f.id = c.views[v].id;
+        f.ref_from_cam = lin->ref_from_cam[v];
+        p.frames.push_back(f);
+      }
+      for (size_t v = 0; v < c.views.size(); ++v)
+        for (const auto& o : c.observations[v])
+          p.observations.push_back({static_cast<int>(v), o.point, o.clean + noise * o.unit_noise});
+      RotatingBundleOptions o;
+      o.max_iterations = 200;
+      o.compute_uncertainty = false;
+      const auto res = SolveRotatingBundle(p, o);
+      if (!res) {
+        ++skipped;
+        continue;
+      }
+      const Intrinsics& k = res->intrinsics[0];
+      const double v[5] = {k.fx, k.fy, k.cx - 350.0, k.cy - 230.0, k.skew};
+      for (int i = 0; i < 5; ++i) {
+        sum[i] += v[i];
+        sum_sq[i] += v[i] * v[i];
+      }
+      ++n;
+    }
+    double mean[5], sd[5];
+    for (int i = 0; i < 5; ++i) {
+      mean[i] = sum[i] / n;
+      sd[i] = std::sqrt(std::max(0.0, sum_sq[i] / n - mean[i] * mean[i]));
+    }
+    std::printf("%6.1f %-5s | %8.1f %8.1f %7.1f %7.1f %6.1f | %8.1f %8.1f %7.1f %7.1f %6.1f\n", noise, "mean",
+                mean[0], mean[1], mean[2], mean[3], mean[4], paper[ni][0][0], paper[ni][0][1], paper[ni][0][2],
+                paper[ni][0][3], paper[ni][0][4]);
+    std::printf("%6s %-5s | %8.1f %8.1f %7.1f %7.1f %6.1f | %8.1f %8.1f %7.1f %7.1f %6.1f\n", "", "sigma", sd[0],
+                sd[1], sd[2], sd[3], sd[4], paper[ni][1][0], paper[ni][1][1], paper[ni][1][2], paper[ni][1][3],
+                paper[ni][1][4]);
+    std::printf("%6s over %d runs (%d not refined: start flagged or failed)\n", "", n, skipped);
+  }
+}
+
 }  // namespace
 }  // namespace ptzcal::calib
 
@@ -181,6 +249,7 @@ int main() {
        {2.0, 972.2, 968.1, -10.8, 17.6, -0.8},
        {4.0, 1489.0, 1467.2, -27.7, -240.2, -16.3},
        {8.0, 984.5, 971.9, -14.0, 5.0, -3.2}});
+  ptzcal::calib::Table3Marquardt();
   ptzcal::calib::Table8();
   ptzcal::calib::Section13();
   ptzcal::calib::CramerRaoTable();
