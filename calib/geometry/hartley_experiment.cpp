@@ -134,12 +134,9 @@ Result<RotatingCalibration> RunRotatingLinear(const Configuration& config, doubl
 Result<RotatingCalibration> RunRotatingWeighted(const Configuration& config, double sigma) {
   std::vector<PairwiseHomography> edges;
   for (const ImagePairMatches& m : config.Matches(sigma)) {
-    if (m.points.size() < 8) continue;
-    auto h = HomographyFromPoints(m.points);
-    if (!h) continue;  // a pair the DLT cannot use; the rest may still connect every view
-    auto cov = HomographyCovariance(*h, m.points);
-    if (!cov) continue;
-    edges.push_back({m.image_a, m.image_b, *h, static_cast<int>(m.points.size()), *cov});
+    // A pair too small or degenerate for its own DLT is left out; the rest may still connect
+    // every view.
+    if (auto edge = FitPairwiseHomography(m.image_a, m.image_b, m.points)) edges.push_back(*edge);
   }
   RotatingLinearOptions ro;
   ro.image_size = kImageSize;

@@ -61,12 +61,10 @@ Eigen::Matrix<double, 9, 6> EquationBlock(const Eigen::Matrix3d& p) {
   return block;
 }
 
-// Mahalanobis weight of the nine residuals of EquationBlock(p) * a, from the covariance of
-// vec(p): d(P C - C P^-T) = dP C + C P^-T dP^T P^-T. The residual's noise spans 5 dimensions (8
-// of a det-1 P, less the 3 of K w K^-1 that leave C invariant); its pseudo-inverse there, with
-// eigenvalues floored at `floor` so that an exact homography does not become a division by 0.
-Matrix9d EquationWeight(const Eigen::Matrix3d& p, const Matrix9d& cov_p, const Vector6d& a,
-                        double floor, double* largest_eigenvalue) {
+// Covariance of the nine residuals of EquationBlock(p) * a, from the covariance of vec(p):
+// d(P C - C P^-T) = dP C + C P^-T dP^T P^-T, as its eigensystem.
+Eigen::SelfAdjointEigenSolver<Matrix9d> EquationCovariance(const Eigen::Matrix3d& p,
+                                                           const Matrix9d& cov_p, const Vector6d& a) {
   const Eigen::Matrix3d c = ConicOf(a);
   const Eigen::Matrix3d q = p.inverse().transpose();
   Matrix9d g;
@@ -77,8 +75,13 @@ Matrix9d EquationWeight(const Eigen::Matrix3d& p, const Matrix9d& cov_p, const V
       const Eigen::Matrix3d d = e * c + c * q * e.transpose() * q;
       g.col(3 * col + row) = Eigen::Map<const Vector9d>(d.data());
     }
-  const Eigen::SelfAdjointEigenSolver<Matrix9d> es(g * cov_p * g.transpose());
-  if (largest_eigenvalue) *largest_eigenvalue = es.eigenvalues()(8);
+  return Eigen::SelfAdjointEigenSolver<Matrix9d>(g * cov_p * g.transpose());
+}
+
+// The Mahalanobis weight of those residuals. Their noise spans 5 dimensions (8 of a det-1 P, less
+// the 3 of K w K^-1 that leave C invariant): the pseudo-inverse there, with eigenvalues floored
+// at `floor` so that an exact homography does not become a division by 0.
+Matrix9d EquationWeight(const Eigen::SelfAdjointEigenSolver<Matrix9d>& es, double floor) {
   Matrix9d w = Matrix9d::Zero();
   for (int i = 4; i < 9; ++i)
     w += es.eigenvectors().col(i) * es.eigenvectors().col(i).transpose() /
@@ -231,22 +234,19 @@ Result<RotatingCalibration> CalibrateRotatingLinear(std::span<const Eigen::Matri
   const Eigen::Matrix3d t_inv = t.inverse();
 
   std::vector<Eigen::Matrix3d> pc(n);  // conditioned, det 1
-  int rotating = 0;
+  std::vector<Eigen::Matrix3d> moving;  // those rotated by at least min_rotation_deg
   for (int j = 0; j < n; ++j) {
     auto p = NormalizeDeterminant(h_from_ref[j]);
     if (!p)
       return MakeError(p.error().code, "homography " + std::to_string(j) + ": " + p.error().message);
     pc[j] = t * (*p) * t_inv;
-    if (ConjugateRotationAngleDeg(pc[j]) >= options.min_rotation_deg) ++rotating;
+    if (ConjugateRotationAngleDeg(pc[j]) >= options.min_rotation_deg) moving.push_back(pc[j]);
   }
-  if (rotating == 0)
+  if (moving.empty())
     return MakeError(Errc::kDegenerateMotion,
                      "no view is rotated with respect to the reference (identical frames): K is "
                      "unobservable");
 
-  std::vector<Eigen::Matrix3d> moving;
-  for (const Eigen::Matrix3d& p : pc)
-    if (ConjugateRotationAngleDeg(p) >= options.min_rotation_deg) moving.push_back(p);
   auto ls = SolveStacked(moving, options);
   if (!ls) return std::unexpected(ls.error());
   auto out = Finish(ls->a, t_inv, pc);
@@ -255,9 +255,22 @@ Result<RotatingCalibration> CalibrateRotatingLinear(std::span<const Eigen::Matri
   out->condition_number = ls->sv(0) / ls->sv(4);
   out->num_equation_sets = static_cast<int>(moving.size());
   out->focal_rel_sigma =
-      UnweightedFocalRelSigma(*ls, ConditionedFocals(ls->a), 5.0 * rotating - 5.0);
+      UnweightedFocalRelSigma(*ls, ConditionedFocals(ls->a), 5.0 * moving.size() - 5.0);
   FlagIfUnobservable(options, &*out);
   return out;
+}
+
+Result<PairwiseHomography> FitPairwiseHomography(int from, int to,
+                                                 std::span<const Eigen::Vector4d> pairs) {
+  if (pairs.size() < kMinWeightedPairMatches)
+    return MakeError(Errc::kTooFewPoints, "a weighted edge needs at least " +
+                                              std::to_string(kMinWeightedPairMatches) +
+                                              " matches, got " + std::to_string(pairs.size()));
+  auto h = HomographyFromPoints(pairs);
+  if (!h) return std::unexpected(h.error());
+  auto cov = HomographyCovariance(*h, pairs);
+  if (!cov) return std::unexpected(cov.error());
+  return PairwiseHomography{from, to, *h, static_cast<int>(pairs.size()), *cov};
 }
 
 Result<RotatingCalibration> CalibrateRotatingWeighted(int num_images,
@@ -269,18 +282,22 @@ Result<RotatingCalibration> CalibrateRotatingWeighted(int num_images,
     return MakeError(Errc::kTooFewPoints,
                      "Hartley's constant-K method needs at least 3 views, got " +
                          std::to_string(num_images));
+  // The chain validates the edges (indices, self-links, finite and non-singular homographies) and
+  // gives each view's transform from view 0, from which its rotation is read at the end.
+  ChainOptions chain_options;
+  chain_options.reference = 0;
+  auto chain = ChainHomographies(num_images, edges, chain_options);
+  if (!chain) return std::unexpected(chain.error());
+  for (int v = 1; v < num_images; ++v)
+    if (!chain->transforms[v])
+      return MakeError(Errc::kTooFewPoints,
+                       "view " + std::to_string(v) + " is not connected to view 0 by any homography");
   size_t with_cov = 0;
   for (size_t e = 0; e < edges.size(); ++e) {
-    const auto& edge = edges[e];
-    if (edge.from < 0 || edge.from >= num_images || edge.to < 0 || edge.to >= num_images)
-      return MakeError(Errc::kInvalidArgument, "edge " + std::to_string(e) + ": view index out of range");
-    if (edge.from == edge.to)
-      return MakeError(Errc::kInvalidArgument, "edge " + std::to_string(e) + " links a view to itself");
-    if (edge.covariance) {
-      if (!edge.covariance->allFinite())
-        return MakeError(Errc::kNonFinite, "edge " + std::to_string(e) + ": non-finite covariance");
-      ++with_cov;
-    }
+    if (!edges[e].covariance) continue;
+    if (!edges[e].covariance->allFinite())
+      return MakeError(Errc::kNonFinite, "edge " + std::to_string(e) + ": non-finite covariance");
+    ++with_cov;
   }
   if (with_cov != 0 && with_cov != edges.size())
     return MakeError(Errc::kInvalidArgument,
@@ -315,44 +332,34 @@ Result<RotatingCalibration> CalibrateRotatingWeighted(int num_images,
   Vector6d a = ls->a;
   bool reweighted = false;
   Matrix6d normal = Matrix6d::Zero();
-  if (weighted) {
-    double largest = 0.0;
+  double floor = 0.0;  // set from the first round's largest residual variance
+  for (int it = 0; weighted && it < options.gls_iterations; ++it) {
+    std::vector<Eigen::SelfAdjointEigenSolver<Matrix9d>> residual_cov;
+    residual_cov.reserve(pc.size());
+    for (size_t j = 0; j < pc.size(); ++j) residual_cov.push_back(EquationCovariance(pc[j], cov[j], a));
+    if (it == 0) {
+      double largest = 0.0;
+      for (const auto& es : residual_cov) largest = std::max(largest, es.eigenvalues()(8));
+      // All-zero covariances (exact data): every weight would be infinite; keep the exact solution.
+      if (!(largest > 0.0)) break;
+      floor = 1e-12 * largest;
+    }
+    normal.setZero();
     for (size_t j = 0; j < pc.size(); ++j) {
-      double l = 0.0;
-      EquationWeight(pc[j], cov[j], a, 1.0, &l);
-      largest = std::max(largest, l);
+      const Eigen::Matrix<double, 9, 6> block = EquationBlock(pc[j]);
+      normal += block.transpose() * EquationWeight(residual_cov[j], floor) * block;
     }
-    // All-zero covariances (exact data): every weight would be infinite; keep the exact solution.
-    if (largest > 0.0) {
-      const double floor = 1e-12 * largest;
-      for (int it = 0; it < options.gls_iterations; ++it) {
-        normal.setZero();
-        for (size_t j = 0; j < pc.size(); ++j) {
-          const Eigen::Matrix<double, 9, 6> block = EquationBlock(pc[j]);
-          normal += block.transpose() * EquationWeight(pc[j], cov[j], a, floor, nullptr) * block;
-        }
-        const Eigen::SelfAdjointEigenSolver<Matrix6d> es(normal);
-        Vector6d next = es.eigenvectors().col(0);
-        if (next.dot(a) < 0.0) next = -next;
-        const double change = (next - a).norm();
-        a = next;
-        reweighted = true;
-        if (change < 1e-12) break;
-      }
-    }
+    const Eigen::SelfAdjointEigenSolver<Matrix6d> es(normal);
+    Vector6d next = es.eigenvectors().col(0);
+    if (next.dot(a) < 0.0) next = -next;
+    const double change = (next - a).norm();
+    a = next;
+    reweighted = true;
+    if (change < 1e-12) break;
   }
 
-  ChainOptions chain_options;
-  chain_options.reference = 0;
-  auto chain = ChainHomographies(num_images, edges, chain_options);
-  if (!chain) return std::unexpected(chain.error());
   std::vector<Eigen::Matrix3d> pc_from_ref;
-  for (int v = 1; v < num_images; ++v) {
-    if (!chain->transforms[v])
-      return MakeError(Errc::kTooFewPoints,
-                       "view " + std::to_string(v) + " is not connected to view 0 by any homography");
-    pc_from_ref.push_back(t * chain->transforms[v]->h_from_ref * t_inv);
-  }
+  for (int v = 1; v < num_images; ++v) pc_from_ref.push_back(t * chain->transforms[v]->h_from_ref * t_inv);
   auto out = Finish(a, t_inv, pc_from_ref);
   if (!out) return out;
   out->singular_value_ratio = ls->sv(5) / ls->sv(4);

@@ -100,6 +100,15 @@ Result<RotatingCalibration> CalibrateRotatingWeighted(int num_images,
                                                       std::span<const PairwiseHomography> edges,
                                                       const RotatingLinearOptions& options);
 
+// One edge for CalibrateRotatingWeighted: the DLT of the matches between views `from` and `to`
+// (rows (u_from, v_from, u_to, v_to)) with its residual-scaled covariance (HomographyCovariance).
+// Errors: kTooFewPoints (fewer than kMinWeightedPairMatches: with 2n - 8 degrees of freedom the
+// residual variance is too rough to weight by), and those of HomographyFromPoints and
+// HomographyCovariance.
+inline constexpr size_t kMinWeightedPairMatches = 8;
+Result<PairwiseHomography> FitPairwiseHomography(int from, int to,
+                                                 std::span<const Eigen::Vector4d> pairs);
+
 // Upper-triangular K with positive diagonal and K K^T = c (c symmetric); K normalised to
 // K(2,2) = 1 is what Intrinsics::FromK reads. kNotPositiveDefinite unless c is positive definite
 // (c may be given with either sign: it is flipped to a positive trace first).

@@ -157,9 +157,6 @@ ProblemResult ConstantK(const MatchProblem& p, Method m, const Intrinsics& k,
   return r;
 }
 
-// Fewer matches than this in a pair: its residual variance (2n - 8 dof) is too rough to weight by.
-constexpr size_t kMinWeightedPairPoints = 8;
-
 ProblemResult SolveRotatingLinear(const MatchProblem& p, const internal::Links& links) {
   const std::string_view name = ToString(Method::kRotatingLinear);
   if (p.frames.size() < 3)
@@ -171,13 +168,9 @@ ProblemResult SolveRotatingLinear(const MatchProblem& p, const internal::Links& 
   // one; Hartley's equations on the chained transforms otherwise.
   std::vector<PairwiseHomography> edges;
   for (const auto& pair : p.pairs) {
-    const int a = p.FrameIndex(pair.from), b = p.FrameIndex(pair.to);
-    if (a < 0 || b < 0 || a == b || pair.points.size() < kMinWeightedPairPoints) break;
-    auto h = HomographyFromPoints(pair.points);
-    if (!h) break;
-    auto cov = HomographyCovariance(*h, pair.points);
-    if (!cov) break;
-    edges.push_back({a, b, *h, static_cast<int>(pair.points.size()), *cov});
+    auto edge = FitPairwiseHomography(p.FrameIndex(pair.from), p.FrameIndex(pair.to), pair.points);
+    if (!edge) break;
+    edges.push_back(*edge);
   }
   if (!edges.empty() && edges.size() == p.pairs.size()) {
     auto w = CalibrateRotatingWeighted(static_cast<int>(p.frames.size()), edges, opts);
