@@ -13,32 +13,13 @@
 #include <string>
 #include <string_view>
 
+#include "daemon/core/error.h"
+
 namespace ptzcal::daemon {
 
 inline constexpr int kProtoMajor = 1;
 inline constexpr int kProtoMinor = 0;
 inline constexpr size_t kDefaultMaxLineBytes = 65536;
-
-enum class ProtoErrc {
-  kBadJson,         // "bad-json": the line is not a JSON object
-  kLineTooLong,     // "line-too-long": over the documented limit; the line is discarded
-  kUnknownCommand,  // "unknown-command"
-  kBadArgument,     // "bad-argument": a missing, mistyped or out-of-range argument
-  kBusy,            // "busy": the device is held by a running job
-  kOutOfLimits,     // "out-of-limits": refused by the soft limits, nothing was sent
-  kDevice,          // "device-error": the hardware failed (timeout, gone, garbled)
-  kNotFound,        // "not-found": no such job or calibration
-  kNoCalibration,   // "no-calibration": nothing calibrated yet
-  kInternal,        // "internal"
-};
-
-std::string_view WireName(ProtoErrc code);
-std::optional<ProtoErrc> ProtoErrcFromWire(std::string_view name);
-
-struct ProtoError {
-  ProtoErrc code;
-  std::string message;
-};
 
 struct Request {
   nlohmann::json id;  // null when the client sent none
@@ -48,20 +29,21 @@ struct Request {
 
 // Parses one line (without its newline). On failure the error says why; `id` is still filled
 // when the line was an object with one, so the error reply can echo it.
-std::expected<Request, ProtoError> ParseRequest(std::string_view line, nlohmann::json* id_out);
+Result<Request> ParseRequest(std::string_view line, nlohmann::json* id_out);
 
 // Encoders: each returns one line, newline included.
 std::string EncodeVersion(std::string_view release);
 std::string EncodeReply(const nlohmann::json& id, std::string_view command, nlohmann::json body);
-std::string EncodeError(const nlohmann::json& id, ProtoErrc code, std::string_view message);
+std::string EncodeError(const nlohmann::json& id, Errc code, std::string_view message);
+inline std::string EncodeError(const nlohmann::json& id, const Error& e) { return EncodeError(id, e.code, e.message); }
 std::string EncodeEvent(std::string_view cls, nlohmann::json body);
 
 // Argument accessors with messages naming the argument. A missing optional argument is nullopt;
 // a present one of the wrong type or non-finite is an error.
-std::expected<std::optional<double>, ProtoError> OptionalNumber(const nlohmann::json& args, const char* key);
-std::expected<std::optional<bool>, ProtoError> OptionalBool(const nlohmann::json& args, const char* key);
-std::expected<std::optional<std::string>, ProtoError> OptionalString(const nlohmann::json& args, const char* key);
-std::expected<std::optional<int64_t>, ProtoError> OptionalInteger(const nlohmann::json& args, const char* key);
+Result<std::optional<double>> OptionalNumber(const nlohmann::json& args, const char* key);
+Result<std::optional<bool>> OptionalBool(const nlohmann::json& args, const char* key);
+Result<std::optional<std::string>> OptionalString(const nlohmann::json& args, const char* key);
+Result<std::optional<int64_t>> OptionalInteger(const nlohmann::json& args, const char* key);
 
 // Splits a byte stream into lines, enforcing the line limit without buffering an oversize line:
 // once a line passes the limit its bytes are dropped up to the next newline, and Next() reports

@@ -20,12 +20,12 @@ TEST(Protocol, ParsesARequestAndKeepsItsId) {
 
 TEST(Protocol, BadInputGivesTheDocumentedCodes) {
   json id;
-  EXPECT_EQ(ParseRequest("{nope", &id).error().code, ProtoErrc::kBadJson);
-  EXPECT_EQ(ParseRequest("[1,2]", &id).error().code, ProtoErrc::kBadJson);
-  EXPECT_EQ(ParseRequest(R"({"id": 3})", &id).error().code, ProtoErrc::kBadArgument);
+  EXPECT_EQ(ParseRequest("{nope", &id).error().code, Errc::kBadJson);
+  EXPECT_EQ(ParseRequest("[1,2]", &id).error().code, Errc::kBadJson);
+  EXPECT_EQ(ParseRequest(R"({"id": 3})", &id).error().code, Errc::kBadArgument);
   EXPECT_EQ(id, 3);  // still echoed in the error reply
-  EXPECT_EQ(ParseRequest(R"({"command": 5})", &id).error().code, ProtoErrc::kBadArgument);
-  EXPECT_EQ(ParseRequest(R"({"id": [1], "command": "status"})", &id).error().code, ProtoErrc::kBadArgument);
+  EXPECT_EQ(ParseRequest(R"({"command": 5})", &id).error().code, Errc::kBadArgument);
+  EXPECT_EQ(ParseRequest(R"({"id": [1], "command": "status"})", &id).error().code, Errc::kBadArgument);
   auto r = ParseRequest(R"({"command": "move", "pan_deg": "ten"})", &id);
   ASSERT_TRUE(r);
   auto pan = OptionalNumber(r->args, "pan_deg");
@@ -40,17 +40,17 @@ TEST(Protocol, RepliesEchoTheIdAndEndInANewline) {
   EXPECT_EQ(j["class"], "REPLY");
   EXPECT_EQ(j["id"], "abc");
   EXPECT_EQ(j["command"], "status");
-  const json e = json::parse(EncodeError(4, ProtoErrc::kOutOfLimits, "pan 200 outside [-170, 170]"));
+  const json e = json::parse(EncodeError(4, Errc::kOutOfLimits, "pan 200 outside [-170, 170]"));
   EXPECT_EQ(e["class"], "ERROR");
   EXPECT_EQ(e["code"], "out-of-limits");
   EXPECT_EQ(e["id"], 4);
-  EXPECT_EQ(ProtoErrcFromWire("out-of-limits"), ProtoErrc::kOutOfLimits);
+  EXPECT_EQ(ErrcFromWire("out-of-limits"), Errc::kOutOfLimits);
 }
 
 TEST(Protocol, InvalidUtf8IsReplacedNotThrown) {
   const std::string bad = "\xff\xfe";
   EXPECT_NO_THROW({
-    const std::string line = EncodeError(bad, ProtoErrc::kBadJson, bad);
+    const std::string line = EncodeError(bad, Errc::kBadJson, bad);
     EXPECT_TRUE(json::accept(line));
   });
 }
@@ -89,6 +89,50 @@ TEST(LineSplitter, OversizeLineIsDroppedAndReportedOnce) {
   EXPECT_EQ(s.Next(&line), LineSplitter::Status::kOversize);
   ASSERT_EQ(s.Next(&line), LineSplitter::Status::kLine);
   EXPECT_EQ(line, "ok");
+}
+
+}  // namespace
+}  // namespace ptzcal::daemon
+
+namespace ptzcal::daemon {
+namespace {
+
+TEST(Protocol, ANulByteAnywhereMakesTheLineBadJson) {
+  using namespace std::string_literals;
+  nlohmann::json id;
+  for (const std::string& line : {R"({"command":"move","pan_deg":30,"wait":true})"s + '\0' + "junk",
+                                 "\0"s + R"({"command":"status"})",
+                                 R"({"command":"sta)"s + '\0' + R"(tus"})"}) {
+    auto r = ParseRequest(line, &id);
+    ASSERT_FALSE(r) << "accepted a line with a NUL byte";
+    EXPECT_EQ(r.error().code, Errc::kBadJson);
+  }
+}
+
+TEST(Protocol, ANumberBeyondDoubleRangeIsABadArgumentNamedWithTheIdEchoed) {
+  nlohmann::json id;
+  auto r = ParseRequest(R"({"id": 12, "command": "move", "pan_deg": 1e999, "tilt_deg": 2})", &id);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, Errc::kBadArgument);
+  EXPECT_NE(r.error().message.find("'pan_deg'"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("1e999"), std::string::npos) << r.error().message;
+  EXPECT_EQ(id, 12);
+  // The id after the number, a negative overflow, one inside an array argument.
+  r = ParseRequest(R"({"command": "move", "tilt_deg": -2E+400, "id": "x"})", &id);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, Errc::kBadArgument);
+  EXPECT_NE(r.error().message.find("'tilt_deg'"), std::string::npos) << r.error().message;
+  EXPECT_EQ(id, "x");
+  r = ParseRequest(R"({"id": 3, "command": "recalibrate", "zooms": [0.5, 1e999]})", &id);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("'zooms'"), std::string::npos) << r.error().message;
+  // A string that merely looks like one is no number; an underflow is zero, not an error.
+  EXPECT_TRUE(ParseRequest(R"({"command": "status", "note": "1e999"})", &id));
+  auto tiny = ParseRequest(R"({"command": "move", "pan_deg": 1e-999})", &id);
+  ASSERT_TRUE(tiny);
+  EXPECT_EQ(**OptionalNumber(tiny->args, "pan_deg"), 0.0);
+  // Bad grammar stays bad-json.
+  EXPECT_EQ(ParseRequest(R"({"command": "move", "pan_deg": 1e999,})", &id).error().code, Errc::kBadJson);
 }
 
 }  // namespace
