@@ -402,7 +402,7 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
         predicted = Eigen::Matrix3d(K(j) * rel[j]->transpose() * (*rel[i]) * K(i).inverse());
       tasks.push_back({i, j, predicted});
     }
-    if (auto r = register_batch(tasks, "match"); !r) return std::unexpected(r.error());
+    if (auto r = register_batch(tasks, "overlaps"); !r) return std::unexpected(r.error());
   }
   // Exclude the step-5 registrations from the solve stage's time.
   ts += Clock::now() - t5;

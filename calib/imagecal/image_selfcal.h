@@ -79,8 +79,9 @@ struct ImageSelfCalOptions {
   // Called between stages and inside long loops, possibly from the worker threads at once (it
   // must be thread-safe); returning true abandons the work (kSolverFailure, "cancelled").
   std::function<bool()> cancelled;
-  // stage ("features", "match", "solve"), step, total. Called from the worker threads, one call
-  // at a time.
+  // stage, step, total; the stages, each once and in this order: "features", "match" (every
+  // frame against the reference), "overlaps" (the other overlapping pairs), "solve". Called from
+  // the worker threads, one call at a time.
   std::function<void(const std::string&, int, int)> progress;
 };
 

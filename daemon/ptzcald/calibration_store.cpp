@@ -43,13 +43,13 @@ std::vector<fs::path> HistoryFiles(const std::string& dir) {
 
 }  // namespace
 
-std::expected<CalibrationStore, std::string> CalibrationStore::Open(std::string directory, size_t keep_history) {
+Result<CalibrationStore> CalibrationStore::Open(std::string directory, size_t keep_history) {
   CalibrationStore s;
   s.dir_ = std::move(directory);
   s.keep_history_ = std::max<size_t>(keep_history, 1);
   std::error_code ec;
   fs::create_directories(fs::path(s.dir_) / "history", ec);
-  if (ec) return std::unexpected("state directory " + s.dir_ + ": " + ec.message());
+  if (ec) return MakeError(Errc::kInternal, "state directory " + s.dir_ + ": " + ec.message());
 
   // A crash mid-write leaves "<name>.tmp.XXXXXX" files (calib/io/atomic_file.h): never served.
   for (const fs::path& d : {fs::path(s.dir_), fs::path(s.dir_) / "history"}) {
@@ -82,7 +82,7 @@ std::expected<CalibrationStore, std::string> CalibrationStore::Open(std::string 
   return s;
 }
 
-std::expected<CalibrationRecord, std::string> CalibrationStore::Commit(CalibrationRecord record) {
+Result<CalibrationRecord> CalibrationStore::Commit(CalibrationRecord record) {
   int64_t next = current_ ? current_->sequence + 1 : 1;
   // Never reuse a sequence that the history already holds (a commit whose current-file rename was
   // lost, e.g. on a full disk, may have left none; this is belt and braces).
@@ -92,7 +92,7 @@ std::expected<CalibrationRecord, std::string> CalibrationStore::Commit(Calibrati
   record.committed_at = UtcTimestamp();
   const std::string text = ToJson(record).dump(2) + "\n";
   if (auto w = calib::io::WriteFileAtomic((fs::path(dir_) / "calibration.json").string(), text); !w)
-    return std::unexpected(w.error().message);
+    return MakeError(Errc::kInternal, w.error().message);
   current_ = record;
   // Best effort: the commit has happened; a failed history copy is repaired at the next start.
   (void)calib::io::WriteFileAtomic((fs::path(dir_) / "history" / HistoryName(record.sequence)).string(), text);

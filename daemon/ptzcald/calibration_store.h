@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "daemon/core/calibration_record.h"
+#include "daemon/core/error.h"
 
 namespace ptzcal::daemon {
 
@@ -20,7 +21,7 @@ class CalibrationStore {
   // Creates the directories if needed, removes temporaries left by a crash, and loads the current
   // record. A current file that cannot be read (it should never happen, since writes are atomic)
   // falls back to the newest readable history entry, with a warning in load_warning().
-  static std::expected<CalibrationStore, std::string> Open(std::string directory, size_t keep_history = 200);
+  static Result<CalibrationStore> Open(std::string directory, size_t keep_history = 200);
 
   const std::optional<CalibrationRecord>& current() const { return current_; }
   const std::string& load_warning() const { return load_warning_; }
@@ -28,7 +29,7 @@ class CalibrationStore {
 
   // Assigns the next sequence number and the commit time, then writes. On failure nothing changes:
   // the previous record stays current, on disk and in memory.
-  std::expected<CalibrationRecord, std::string> Commit(CalibrationRecord record);
+  Result<CalibrationRecord> Commit(CalibrationRecord record);
 
   // Newest first, at most `limit`.
   std::vector<CalibrationRecord> History(size_t limit) const;

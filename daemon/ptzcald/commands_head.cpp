@@ -115,13 +115,17 @@ std::span<const CommandEntry> HeadCommands() { return kHeadCommands; }
 
 void PollMoveWaiters(ServerState& s) {
   const int64_t now = s.now_ms();
+  // The late ones first, off the list before they are answered (an answer may close a connection,
+  // and the close forgets that client's waiters).
+  std::vector<ServerState::MoveWaiter> late;
+  std::erase_if(s.move_waiters, [&](const ServerState::MoveWaiter& w) {
+    if (w.query_pending || now <= w.deadline_ms) return false;
+    late.push_back(w);
+    return true;
+  });
+  for (const ServerState::MoveWaiter& w : late) s.FailTo(w.client, w.id, {Errc::kDevice, "the head did not settle in time"});
   for (ServerState::MoveWaiter& w : s.move_waiters) {
     if (w.query_pending) continue;
-    if (now > w.deadline_ms) {
-      s.FailTo(w.client, w.id, {Errc::kDevice, "the head did not settle in time"});
-      w.client = -1;
-      continue;
-    }
     w.query_pending = true;
     const int client = w.client;
     const int64_t serial = w.serial;
@@ -143,17 +147,19 @@ void PollMoveWaiters(ServerState& s) {
           if (it == s.move_waiters.end()) return;
           it->query_pending = false;
           if (!r.idle && r.idle.error().code == drivers::Errc::kTimeout) return;  // still moving
+          const nlohmann::json id = it->id;
+          // Answered now: off the list first, since the answer may close the connection (and the
+          // close forgets the client's waiters).
+          s.move_waiters.erase(it);
           const drivers::Error* err = !r.idle ? &r.idle.error() : !*r.position ? &r.position->error() : nullptr;
           if (err) {
-            s.FailTo(client, it->id, FromDriver(*err));
+            s.FailTo(client, id, FromDriver(*err));
           } else {
             s.last_position = **r.position;
-            s.ReplyTo(client, it->id, "move", {{"position", PositionJson(**r.position)}, {"settled", true}});
+            s.ReplyTo(client, id, "move", {{"position", PositionJson(**r.position)}, {"settled", true}});
           }
-          s.move_waiters.erase(it);
         });
   }
-  std::erase_if(s.move_waiters, [](const ServerState::MoveWaiter& w) { return w.client < 0; });
 }
 
 void PublishPosition(ServerState& s) {

@@ -39,16 +39,17 @@ void FinishJob(ServerState& s, JobOutcome outcome) {
     if (!committed) {
       ev["state"] = "failed";
       ev["code"] = WireName(Errc::kInternal);
-      ev["error"] = "could not commit: " + committed.error();
-      PTZCAL_LOG(kLog, kError) << "job " << job.id << ": commit failed: " << committed.error();
+      ev["error"] = "could not commit: " + committed.error().message;
+      PTZCAL_LOG(kLog, kError) << "job " << job.id << ": commit failed: " << committed.error().message;
     } else {
       ev["sequence"] = committed->sequence;
       s.out.Broadcast("calibration", EncodeEvent("CALIBRATION", ToJson(*committed)));
       PTZCAL_LOG(kLog, kNotice) << "job " << job.id << ": committed calibration " << committed->sequence;
     }
   } else {
-    ev["error"] = outcome.error;
-    PTZCAL_LOG(kLog, kWarning) << "job " << job.id << " " << ToString(outcome.state) << ": " << outcome.error;
+    ev["code"] = WireName(outcome.error.code);
+    ev["error"] = outcome.error.message;
+    PTZCAL_LOG(kLog, kWarning) << "job " << job.id << " " << ToString(outcome.state) << ": " << outcome.error.message;
   }
   JobEvent(s, job.requester, "JOB", ev);
   s.last_job_result = ev;

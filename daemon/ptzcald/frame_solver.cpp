@@ -3,12 +3,13 @@
 #include <algorithm>
 
 #include "calib/imagecal/image_selfcal.h"
+#include "daemon/ptzcald/errors.h"
 
 namespace ptzcal::daemon {
 
 SolveFn MakeFrameSolver() {
   return [](const ZoomSolveInput& input, const RecalibrationSection& plan, const std::atomic<bool>& cancel,
-            const SolveProgress& progress) -> std::expected<ZoomCalibration, std::string> {
+            const SolveProgress& progress) -> Result<ZoomCalibration> {
     std::vector<calib::ImageFrame> frames;
     for (size_t i = 0; i < input.frames.size(); ++i) {
       const CalibrationFrame& f = input.frames[i];
@@ -21,11 +22,11 @@ SolveFn MakeFrameSolver() {
     o.cancelled = [&cancel] { return cancel.load(); };
     o.progress = progress;
     auto r = calib::SelfCalibrateFromImages(frames, o);
-    if (!r) return std::unexpected(r.error().ToString());
+    if (!r) return std::unexpected(FromCalib(r.error()));
     const calib::RotatingBundleResult& b = r->bundle;
     for (const std::string& u : b.unobservable)
       if (u == "focal" || u == "fx" || u == "fy" || u == "principal_point")
-        return std::unexpected("the poses leave " + u + " unobservable");
+        return MakeError(Errc::kPoorlyDetermined, "the poses leave " + u + " unobservable");
     ZoomCalibration z;
     z.zoom = input.zoom;
     z.zoom_raw = input.zoom_raw;
@@ -36,7 +37,7 @@ SolveFn MakeFrameSolver() {
       z.stddev = {s.fx.value_or(s.fy.value_or(0.0)), s.fy.value_or(s.fx.value_or(0.0)), s.skew.value_or(0.0),
                   s.cx.value_or(0.0), s.cy.value_or(0.0)};
     } else {
-      return std::unexpected(std::string("no uncertainty could be computed for the result"));
+      return MakeError(Errc::kPoorlyDetermined, "no uncertainty could be computed for the result");
     }
     z.rms_px = b.rms_px;
     z.frames = static_cast<int>(r->bundle_frames.size());

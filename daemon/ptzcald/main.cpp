@@ -100,7 +100,7 @@ int main(int argc, char** argv) {
 
   auto store = CalibrationStore::Open(config->daemon.state_directory);
   if (!store) {
-    PTZCAL_LOG(kLog, kError) << store.error();
+    PTZCAL_LOG(kLog, kError) << store.error().message;
     return 1;
   }
   auto hw = MakeHardware(*config);

@@ -7,6 +7,7 @@
 #include "calib/core/rotation.h"
 #include "calib/zoom/zoom_model.h"
 #include "daemon/core/log.h"
+#include "daemon/ptzcald/errors.h"
 
 namespace ptzcal::daemon {
 namespace {
@@ -16,15 +17,24 @@ PTZCAL_LOG_CATEGORY(kLog, "Recalibration");
 constexpr int kDeviceCallTimeoutMs = 5000;  // a single driver interaction, bounded by the driver too
 
 template <typename T>
-std::expected<T, std::string> Await(std::future<T> f, int timeout_ms) {
+Result<T> Await(std::future<T> f, int timeout_ms) {
   if (f.wait_for(std::chrono::milliseconds(timeout_ms)) != std::future_status::ready)
-    return std::unexpected("device did not answer within " + std::to_string(timeout_ms) + " ms");
+    return MakeError(Errc::kDevice, "device did not answer within " + std::to_string(timeout_ms) + " ms");
   try {
     return f.get();
   } catch (const std::future_error&) {
-    return std::unexpected(std::string("device thread stopped"));
+    return MakeError(Errc::kDevice, "device thread stopped");
   }
 }
+
+// A driver's error with what the job was doing, its code kept.
+Error FromDriver(std::string_view doing, const drivers::Error& e) {
+  Error out = daemon::FromDriver(e);
+  out.message = std::string(doing) + ": " + out.message;
+  return out;
+}
+
+std::string ZoomLabel(double zoom) { return "zoom " + std::to_string(zoom) + ": "; }
 
 // An initial focal length for planning: the zoom model of the previous calibration, or a guess
 // of 60 degrees horizontal field of view at zoom 0 growing 3x to zoom 1 (a typical small PTZ);
@@ -109,16 +119,16 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     extra["total"] = total;
     emit(std::move(extra));
   };
-  auto fail = [&](std::string why) {
+  auto fail = [&](Error why) {
     out.state = cancel ? JobOutcome::State::kCancelled : JobOutcome::State::kFailed;
-    out.error = cancel ? "cancelled" : std::move(why);
+    out.error = cancel ? Error{Errc::kCancelled, "cancelled"} : std::move(why);
     return out;
   };
 
   // Where the head is now: it goes back there however the job ends.
   auto start = Await(worker.Call([](Devices& d) { return d.ptz->Position(); }), kDeviceCallTimeoutMs);
   if (!start) return fail(start.error());
-  if (!*start) return fail("cannot read the head's position: " + start->error().ToString());
+  if (!*start) return fail(FromDriver("cannot read the head's position", start->error()));
   const drivers::PtzPosition home = **start;
   auto caps_or = Await(worker.Call([](Devices& d) { return d.ptz->Capabilities(); }), kDeviceCallTimeoutMs);
   if (!caps_or) return fail(caps_or.error());
@@ -126,23 +136,25 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
 
   // Moves, then polls for idle in short device tasks so that other clients' requests interleave.
   auto move_and_settle = [&](const drivers::AbsoluteMove& m,
-                             bool honour_cancel = true) -> std::expected<drivers::PtzPosition, std::string> {
+                             bool honour_cancel = true) -> Result<drivers::PtzPosition> {
     auto r = Await(worker.Call([m](Devices& d) { return d.ptz->MoveAbsolute(m); }), kDeviceCallTimeoutMs);
     if (!r) return std::unexpected(r.error());
-    if (!*r) return std::unexpected("move refused: " + r->error().ToString());
+    if (!*r) return std::unexpected(FromDriver("move refused", r->error()));
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(cfg.recalibration.settle_timeout_ms);
     for (;;) {
-      if (honour_cancel && cancel) return std::unexpected(std::string("cancelled"));
+      if (honour_cancel && cancel) return MakeError(Errc::kCancelled, "cancelled");
       auto w = Await(worker.Call([](Devices& d) { return d.ptz->WaitIdle(100); }), kDeviceCallTimeoutMs);
       if (!w) return std::unexpected(w.error());
       if (*w) break;
-      if (w->error().code != drivers::Errc::kTimeout) return std::unexpected("while waiting for the head: " + w->error().ToString());
+      if (w->error().code != drivers::Errc::kTimeout)
+        return std::unexpected(FromDriver("while waiting for the head", w->error()));
       if (std::chrono::steady_clock::now() > deadline)
-        return std::unexpected("head did not settle within " + std::to_string(cfg.recalibration.settle_timeout_ms) + " ms");
+        return MakeError(Errc::kDevice,
+                         "head did not settle within " + std::to_string(cfg.recalibration.settle_timeout_ms) + " ms");
     }
     auto p = Await(worker.Call([](Devices& d) { return d.ptz->Position(); }), kDeviceCallTimeoutMs);
     if (!p) return std::unexpected(p.error());
-    if (!*p) return std::unexpected("position: " + p->error().ToString());
+    if (!*p) return std::unexpected(FromDriver("position", p->error()));
     return **p;
   };
 
@@ -154,10 +166,11 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     m.tilt_deg = home.tilt_deg;
     if (caps.has_zoom) m.zoom_raw = home.zoom_raw;
     auto r = move_and_settle(m, /*honour_cancel=*/false);
-    if (!r) PTZCAL_LOG(kLog, kWarning) << "job " << request.id << ": could not return the head to where it was: " << r.error();
+    if (!r)
+      PTZCAL_LOG(kLog, kWarning) << "job " << request.id << ": could not return the head to where it was: " << r.error().message;
   };
 
-  auto grab = [&]() -> std::expected<drivers::Frame, std::string> {
+  auto grab = [&]() -> Result<drivers::Frame> {
     const int timeout = cfg.frames.grab_timeout_ms;
     auto f = Await(worker.Call([timeout](Devices& d) -> drivers::Result<drivers::Frame> {
                      if (!d.frames) return drivers::MakeError(drivers::Errc::kNotOpen, "no frame source");
@@ -167,7 +180,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                    }),
                    timeout * 2 + kDeviceCallTimeoutMs);
     if (!f) return std::unexpected(f.error());
-    if (!*f) return std::unexpected("grab: " + f->error().ToString());
+    if (!*f) return std::unexpected(FromDriver("grab", f->error()));
     return std::move(**f);
   };
 
@@ -204,7 +217,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     for (int i = 0; i < total; ++i) {
       if (cancel) {
         return_home();
-        return fail("cancelled");
+        return fail({Errc::kCancelled, "cancelled"});
       }
       progress("capture", i + 1, total, {{"zoom", zoom}, {"zoom_index", zi}, {"zoom_count", nz}});
       drivers::AbsoluteMove m;
@@ -227,7 +240,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     });
     if (!solved) {
       return_home();
-      return fail("zoom " + std::to_string(zoom) + ": " + solved.error());
+      return fail({solved.error().code, ZoomLabel(zoom) + solved.error().message});
     }
     // Validation before anything is committed.
     ZoomCalibration z = *solved;
@@ -235,20 +248,21 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     z.zoom_raw = zoom_raw;
     if (!(z.rms_px <= cfg.recalibration.max_rms_px)) {
       return_home();
-      return fail("zoom " + std::to_string(zoom) + ": residual " + std::to_string(z.rms_px) + " px exceeds max_rms_px " +
-                  std::to_string(cfg.recalibration.max_rms_px));
+      return fail({Errc::kRejected, ZoomLabel(zoom) + "residual " + std::to_string(z.rms_px) +
+                                        " px exceeds max_rms_px " + std::to_string(cfg.recalibration.max_rms_px)});
     }
     if (!(z.stddev.fx < 0.05 * z.intrinsics.fx)) {
       return_home();
-      return fail("zoom " + std::to_string(zoom) + ": focal length poorly determined (stddev " + std::to_string(z.stddev.fx) + " px)");
+      return fail({Errc::kPoorlyDetermined,
+                   ZoomLabel(zoom) + "focal length poorly determined (stddev " + std::to_string(z.stddev.fx) + " px)"});
     }
     if (input.previous) {
       const double change = std::abs(z.intrinsics.fx / input.previous->intrinsics.fx - 1.0);
       if (change > cfg.recalibration.max_focal_change) {
         return_home();
-        return fail("zoom " + std::to_string(zoom) + ": focal changed by " + std::to_string(100 * change) +
-                    "% from the previous calibration (max_focal_change " +
-                    std::to_string(100 * cfg.recalibration.max_focal_change) + "%)");
+        return fail({Errc::kRejected, ZoomLabel(zoom) + "focal changed by " + std::to_string(100 * change) +
+                                          "% from the previous calibration (max_focal_change " +
+                                          std::to_string(100 * cfg.recalibration.max_focal_change) + "%)"});
       }
     }
     out.zooms.push_back(z);
@@ -256,7 +270,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
   }
   progress("return", 1, 1);
   return_home();
-  if (cancel) return fail("cancelled");
+  if (cancel) return fail({Errc::kCancelled, "cancelled"});
   out.state = JobOutcome::State::kDone;
   return out;
 }

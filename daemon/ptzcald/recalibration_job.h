@@ -19,6 +19,7 @@
 
 #include "daemon/core/calibration_record.h"
 #include "daemon/core/config.h"
+#include "daemon/core/error.h"
 #include "daemon/ptzcald/device_worker.h"
 
 namespace ptzcal::daemon {
@@ -43,8 +44,9 @@ struct ZoomSolveInput {
 using SolveProgress = std::function<void(const std::string& stage, int step, int total)>;
 
 // The vision front end and the solvers, from frames to one zoom setting's calibration. Must return
-// promptly (with an error) once `cancel` becomes true.
-using SolveFn = std::function<std::expected<ZoomCalibration, std::string>(
+// promptly (with an error) once `cancel` becomes true. The error's code says why (not-converged,
+// poorly-determined, degenerate-motion, ...; daemon/core/error.h).
+using SolveFn = std::function<Result<ZoomCalibration>(
     const ZoomSolveInput& input, const RecalibrationSection& plan, const std::atomic<bool>& cancel,
     const SolveProgress& progress)>;
 
@@ -68,7 +70,7 @@ struct JobRequest {
 
 struct JobOutcome {
   enum class State { kDone, kFailed, kCancelled } state = State::kFailed;
-  std::string error;
+  Error error;  // on kFailed and kCancelled: the code for the JOB event, and the reason
   std::vector<ZoomCalibration> zooms;  // on kDone
   calib::ImageSize image_size;
 };

@@ -2,6 +2,7 @@
 // (docs/ptzctl.md); human-readable output by default, --json for scripts, and exit codes that
 // scripts can test.
 #include <poll.h>
+#include <signal.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <time.h>
@@ -37,6 +38,20 @@ constexpr int kBusy = 6;
 constexpr int kJobFailed = 7;
 constexpr int kJobCancelled = 8;
 constexpr int kNoCalibration = 9;
+constexpr int kInterrupted = 130;  // 128 + SIGINT, as a shell reports it
+
+// Set by SIGINT while a job is followed: the wait returns, and ptzctl says what becomes of the job.
+volatile sig_atomic_t g_interrupted = 0;
+
+void OnInterrupt(int) { g_interrupted = 1; }
+
+void CatchInterrupt() {
+  struct sigaction sa {};
+  sa.sa_handler = OnInterrupt;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: poll() returns EINTR
+  sigaction(SIGINT, &sa, nullptr);
+}
 
 int64_t NowMs() {
   timespec ts;
@@ -76,7 +91,7 @@ class Connection {
     }
     return true;
   }
-  // Next JSON line, or nullopt on timeout/EOF (eof_ set).
+  // Next JSON line, or nullopt on timeout, EOF (eof_ set) or SIGINT (g_interrupted set).
   std::optional<json> Next(int64_t deadline_ms) {
     std::string line;
     for (;;) {
@@ -90,6 +105,7 @@ class Connection {
       if (left <= 0) return std::nullopt;
       pollfd p{fd_, POLLIN, 0};
       const int r = poll(&p, 1, static_cast<int>(std::min<int64_t>(left, 1000)));
+      if (g_interrupted) return std::nullopt;
       if (r < 0 && errno != EINTR) return std::nullopt;
       if (r <= 0) continue;
       char buf[8192];
@@ -114,6 +130,7 @@ struct Options {
   bool json_out = false;
   int timeout_ms = 10000;
   bool wait = false;
+  bool cancel_on_interrupt = false;
   std::string output;
 };
 
@@ -134,7 +151,9 @@ void PrintUsage() {
                "  position                        where the head is\n"
                "  move [--relative] [--pan DEG] [--tilt DEG] [--zoom Z] [--zoom-raw N] [--speed S] [--wait]\n"
                "  stop                            stop the head (and cancel a running job)\n"
-               "  recalibrate [--zoom Z ...] [--wait]   start a job; --wait shows its progress\n"
+               "  recalibrate [--zoom Z ...] [--wait [--cancel-on-interrupt]]\n"
+               "                                  start a job; --wait shows its progress (Ctrl-C leaves the\n"
+               "                                  job running, or cancels it with --cancel-on-interrupt)\n"
                "  cancel [JOB]                    cancel the running job\n"
                "  calibration [--zoom Z | --zoom-raw N | --history N]\n"
                "  export --format json|opencv-yaml|ros-camera-info [--zoom-raw N] [-o FILE]\n"
@@ -278,6 +297,7 @@ int main(int argc, char** argv) {
     json zooms = json::array();
     for (size_t k = 0; k < rest.size(); ++k) {
       if (rest[k] == "--wait") opt.wait = true;
+      else if (rest[k] == "--cancel-on-interrupt") opt.cancel_on_interrupt = true;
       else if (rest[k] == "--zoom") {
         auto v = need_value(k, "--zoom");
         auto d = v ? ParseNumber(*v) : std::nullopt;
@@ -289,6 +309,10 @@ int main(int argc, char** argv) {
       }
     }
     if (!zooms.empty()) req["zooms"] = zooms;
+    if (opt.cancel_on_interrupt && !opt.wait) {
+      std::fprintf(stderr, "ptzctl recalibrate: --cancel-on-interrupt goes with --wait\n");
+      return kUsage;
+    }
   } else if (cmd == "cancel") {
     if (rest.size() > 1) return kUsage;
     if (rest.size() == 1) {
@@ -378,16 +402,48 @@ int main(int argc, char** argv) {
   }
   const bool tty = isatty(STDERR_FILENO);
   int64_t job_id = -1;
+  bool cancel_sent = false;
+  if (cmd == "recalibrate" && opt.wait) CatchInterrupt();
   for (;;) {
     // With --wait or subscribe, events keep coming: no overall deadline once the reply is in.
     const int64_t dl = (job_id >= 0 || (!subscribe_events.empty() && job_id == -2)) ? NowMs() + 24LL * 3600 * 1000 : deadline;
     auto msg = conn.Next(dl);
+    if (!msg && g_interrupted) {
+      g_interrupted = 0;
+      if (tty && !opt.json_out) std::fprintf(stderr, "\n");
+      if (job_id < 0) {
+        std::fprintf(stderr, "ptzctl: interrupted before the daemon answered; `ptzctl status` shows whether a job started\n");
+        return kInterrupted;
+      }
+      const long long job = static_cast<long long>(job_id);
+      if (!opt.cancel_on_interrupt || cancel_sent) {
+        std::fprintf(stderr,
+                     "ptzctl: interrupted; job %lld goes on in ptzcald (follow it with `ptzctl subscribe progress`, "
+                     "cancel it with `ptzctl cancel %lld`)\n",
+                     job, job);
+        return kInterrupted;
+      }
+      // Cancel, then wait for the job's end as before; a second Ctrl-C stops waiting.
+      std::fprintf(stderr, "ptzctl: interrupted; cancelling job %lld (Ctrl-C again to stop waiting)\n", job);
+      if (!conn.Send(json{{"id", 2}, {"command", "cancel"}, {"job", job_id}}.dump() + "\n")) {
+        std::fprintf(stderr, "ptzctl: cannot send the cancel request; job %lld goes on\n", job);
+        return kNoDaemon;
+      }
+      cancel_sent = true;
+      continue;
+    }
     if (!msg) {
       if (tty && opt.wait) std::fprintf(stderr, "\n");
       std::fprintf(stderr, "ptzctl: %s\n", conn.eof() ? "the daemon closed the connection" : "timed out waiting for the daemon");
       return conn.eof() ? kNoDaemon : kTimedOut;
     }
     const std::string cls = msg->value("class", "");
+    if (msg->contains("id") && (*msg)["id"] == 2) {
+      // The answer to our cancel: the JOB event that follows says how the job ended.
+      if (cls == "ERROR")
+        std::fprintf(stderr, "ptzctl: cancel: %s: %s\n", msg->value("code", "error").c_str(), msg->value("message", "").c_str());
+      continue;
+    }
     if (cls == "ERROR" && (!msg->contains("id") || (*msg)["id"] == 1)) {
       if (opt.json_out) std::printf("%s\n", msg->dump().c_str());
       std::fprintf(stderr, "ptzctl: %s: %s\n", msg->value("code", "error").c_str(), msg->value("message", "").c_str());

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <filesystem>
 #include <random>
+#include <set>
 #include <thread>
 
 #include "tests/integration/daemon/daemon_fixture.h"
@@ -163,6 +164,52 @@ TEST_P(DaemonTest, PtzctlExitCodes) {
   EXPECT_EQ(RunPtzctl(daemon_->socket_path(), {"fly"}, &out), 2);
   EXPECT_EQ(RunPtzctl(daemon_->socket_path(), {"move", "--pan", "ten"}, &out), 2);
   EXPECT_EQ(RunPtzctl(dir_ + "/nobody.sock", {"status"}, &out), 3);
+}
+
+// A client that half-closes is still answered: a move with "wait" (after the head settles) and a
+// pipeline of position requests, every one, then the daemon closes.
+TEST_P(DaemonTest, HalfClosedClientGetsEveryOwedReply) {
+  JsonClient c;
+  ASSERT_TRUE(c.Connect(daemon_->socket_path()));
+  std::string batch = json{{"id", 0}, {"command", "move"}, {"pan_deg", 12.0}, {"wait", true}}.dump() + "\n";
+  constexpr int kPositions = 20;
+  for (int i = 1; i <= kPositions; ++i) batch += json{{"id", i}, {"command", "position"}}.dump() + "\n";
+  ASSERT_TRUE(c.SendRaw(batch));
+  c.ShutdownWrite();
+  std::set<int> ids;
+  json move_reply;
+  while (auto m = c.Next(30000)) {
+    if (!m->contains("id")) continue;
+    EXPECT_EQ((*m)["class"], "REPLY") << m->dump();
+    ids.insert((*m)["id"].get<int>());
+    if ((*m)["id"] == 0) move_reply = *m;
+  }
+  EXPECT_EQ(ids.size(), static_cast<size_t>(kPositions + 1)) << "replies lost after the half-close";
+  ASSERT_TRUE(move_reply.is_object()) << "the move's reply was lost";
+  EXPECT_EQ(move_reply["settled"], true);
+  EXPECT_NEAR(move_reply["position"]["pan_deg"].get<double>(), 12.0, step_);
+}
+
+// A NUL byte ends nothing: the whole line is bad-json and the head does not move.
+TEST_P(DaemonTest, ALineWithANulByteIsBadJsonAndNothingMoves) {
+  using namespace std::string_literals;
+  ASSERT_TRUE(client_.SendRaw(R"({"command":"move","pan_deg":30,"wait":true})"s + '\0' + "junk\n"));
+  auto r = client_.Next();
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["code"], "bad-json") << r->dump();
+  usleep(200000);
+  const json p = Position();
+  EXPECT_NEAR(p["pan_deg"].get<double>(), 0.0, step_);
+  EXPECT_FALSE(p["moving"].get<bool>());
+}
+
+TEST_P(DaemonTest, AnOverflowingNumberIsABadArgumentWithTheIdEchoed) {
+  ASSERT_TRUE(client_.SendRaw(R"({"id": 8, "command": "move", "pan_deg": 1e999})" "\n"));
+  auto r = client_.Next();
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["code"], "bad-argument") << r->dump();
+  EXPECT_EQ((*r)["id"], 8);
+  EXPECT_NE((*r)["message"].get<std::string>().find("pan_deg"), std::string::npos) << r->dump();
 }
 
 // 50 clients at once, one of them sending garbage, oversize lines and half-closing: every

@@ -2,11 +2,17 @@
 // with the mock's hidden truth (daemon/core/config.h MockSection defaults: focal 700 px at zoom 0,
 // 2100 px at zoom 1, geometric in between; principal point (326, 236); poly distortion).
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
+#include <vector>
 
 #include "tests/integration/daemon/daemon_fixture.h"
 
@@ -17,8 +23,8 @@ using nlohmann::json;
 
 double TrueFocal(double zoom) { return 700.0 * std::pow(3.0, zoom); }
 
-// Runs a job to its end on `c`, returning the final JOB event.
-json RunJob(JsonClient& c, const json& zooms, int timeout_ms = 600000) {
+// Runs a job to its end on `c`, returning the final JOB event; the PROGRESS events in `progress`.
+json RunJob(JsonClient& c, const json& zooms, int timeout_ms = 600000, std::vector<json>* progress = nullptr) {
   auto r = c.Call({{"command", "recalibrate"}, {"zooms", zooms}});
   EXPECT_TRUE(r && (*r)["class"] == "REPLY") << (r ? r->dump() : "no reply");
   if (!r || (*r)["class"] != "REPLY") return {};
@@ -26,6 +32,7 @@ json RunJob(JsonClient& c, const json& zooms, int timeout_ms = 600000) {
   for (;;) {
     auto e = c.Next(timeout_ms);
     if (!e) return {};
+    if (progress && (*e)["class"] == "PROGRESS" && (*e)["job"] == job) progress->push_back(*e);
     if ((*e)["class"] == "JOB" && (*e)["job"] == job && (*e)["state"] != "running") return *e;
   }
 }
@@ -80,8 +87,21 @@ INSTANTIATE_TEST_SUITE_P(Heads, DaemonRecalibrationHeads, ::testing::Values("moc
 TEST_P(DaemonRecalibrationHeads, RecoversTheHiddenCameraAtTwoZoomSettings) {
   const std::string head = GetParam();
   Start(false, head == "mock" ? "" : "[ptz]\ndriver = \"" + head + "\"\nsimulate = \"" + head + "\"\n");
-  const json done = RunJob(c_, {0.0, 1.0});
+  std::vector<json> progress;
+  const json done = RunJob(c_, {0.0, 1.0}, 600000, &progress);
   ASSERT_EQ(done.value("state", ""), "done") << done.dump() << "\n" << daemon_->log();
+  // Each stage is shown once per zoom setting: once a stage has given way to another, it does not
+  // come back (a progress bar would restart it).
+  std::map<int, std::vector<std::string>> stages;  // per zoom index, consecutive repeats merged
+  for (const json& p : progress) {
+    std::vector<std::string>& seq = stages[p.value("zoom_index", -1)];
+    if (seq.empty() || seq.back() != p["stage"]) seq.push_back(p["stage"]);
+  }
+  for (const auto& [zi, seq] : stages) {
+    const std::set<std::string> distinct(seq.begin(), seq.end());
+    EXPECT_EQ(distinct.size(), seq.size()) << "zoom " << zi << ": " << json(seq).dump();
+  }
+  EXPECT_EQ(stages[0].front(), "capture");
   auto cal = c_.Call({{"command", "calibration"}});
   ASSERT_TRUE(cal && (*cal)["class"] == "REPLY");
   const json& zooms = (*cal)["calibration"]["zooms"];
@@ -132,6 +152,91 @@ TEST_F(DaemonRecalibration, CancelLeavesThePreviousCalibration) {
   auto after = c_.Call({{"command", "calibration"}});
   ASSERT_TRUE(after && (*after)["class"] == "REPLY");
   EXPECT_EQ((*after)["calibration"], (*before)["calibration"]);
+}
+
+// Runs ptzctl in the background with its stdout and stderr in files; Interrupt() sends it SIGINT
+// once its stdout holds `ready` and returns its exit code.
+class BackgroundPtzctl {
+ public:
+  BackgroundPtzctl(const std::string& dir, const std::string& socket, std::vector<std::string> args)
+      : out_(dir + "/ptzctl.out"), err_(dir + "/ptzctl.err") {
+    pid_ = fork();
+    if (pid_ == 0) {
+      if (!freopen(out_.c_str(), "w", stdout) || !freopen(err_.c_str(), "w", stderr)) _exit(126);
+      std::vector<std::string> a{"ptzctl", "--socket", socket};
+      a.insert(a.end(), args.begin(), args.end());
+      std::vector<char*> argv;
+      for (auto& x : a) argv.push_back(x.data());
+      argv.push_back(nullptr);
+      alarm(300);
+      execv(PtzctlPath().c_str(), argv.data());
+      _exit(127);
+    }
+  }
+  ~BackgroundPtzctl() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  bool WaitForOutput(const std::string& text, int timeout_ms = 60000) {
+    for (int waited = 0; waited < timeout_ms; waited += 20) {
+      if (Read(out_).find(text) != std::string::npos) return true;
+      usleep(20000);
+    }
+    return false;
+  }
+  int Interrupt() {
+    kill(pid_, SIGINT);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : WEXITSTATUS(status);
+  }
+  std::string err() const { return Read(err_); }
+
+ private:
+  static std::string Read(const std::string& path) {
+    std::ifstream f(path);
+    return std::string(std::istreambuf_iterator<char>(f), {});
+  }
+  std::string out_, err_;
+  pid_t pid_ = -1;
+};
+
+// Ctrl-C on `ptzctl recalibrate --wait` stops the waiting, not the job, and says so; with
+// --cancel-on-interrupt it cancels the job and reports the cancellation.
+TEST_F(DaemonRecalibration, InterruptingTheWaitSaysTheJobGoesOnOrCancelsIt) {
+  Start(true);
+  {
+    BackgroundPtzctl ctl(dir_, daemon_->socket_path(), {"recalibrate", "--zoom", "0.5", "--wait"});
+    ASSERT_TRUE(ctl.WaitForOutput("job 1 started")) << ctl.err();
+    EXPECT_EQ(ctl.Interrupt(), 130);
+    const std::string err = ctl.err();
+    EXPECT_NE(err.find("job 1 goes on"), std::string::npos) << err;
+    EXPECT_NE(err.find("ptzctl cancel 1"), std::string::npos) << err;
+  }
+  auto st = c_.Call({{"command", "status"}});
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["job"]["id"], 1) << st->dump();
+  EXPECT_EQ((*st)["job"]["state"], "running") << st->dump();
+  auto cancel = c_.Call({{"command", "cancel"}, {"job", 1}});
+  ASSERT_TRUE(cancel && (*cancel)["class"] == "REPLY");
+  for (int i = 0; i < 600; ++i) {
+    st = c_.Call({{"command", "status"}});
+    if (st && (*st)["job"].value("state", "") != "running") break;
+    usleep(100000);
+  }
+  ASSERT_EQ((*st)["job"]["state"], "cancelled") << st->dump();
+
+  BackgroundPtzctl ctl(dir_, daemon_->socket_path(), {"recalibrate", "--zoom", "0.5", "--wait", "--cancel-on-interrupt"});
+  ASSERT_TRUE(ctl.WaitForOutput("job 2 started")) << ctl.err();
+  EXPECT_EQ(ctl.Interrupt(), 8) << ctl.err();
+  EXPECT_NE(ctl.err().find("cancelling job 2"), std::string::npos) << ctl.err();
+  st = c_.Call({{"command", "status"}});
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["job"]["job"], 2) << st->dump();
+  EXPECT_EQ((*st)["job"]["state"], "cancelled") << st->dump();
 }
 
 TEST_F(DaemonRecalibration, ZoomModelFromFourSettingsAnswersInBetween) {

@@ -127,6 +127,39 @@ TEST_F(HandlerTest, PipelinedWaitsOfOneClientAreEachAnswered) {
   EXPECT_EQ(ids, (std::set<int>{1, 2}));
 }
 
+// An answer that closes the connection (the last one a half-closed client was owed) forgets the
+// client's other waits while the loop is still walking them.
+TEST_F(HandlerTest, AnAnswerThatClosesTheConnectionLeavesTheWaitListWhole) {
+  script_->idle_after_polls = 1;
+  options_.config.recalibration.settle_timeout_ms = 500;
+  Build();
+  out_.after_reply = [this](int client) { state_->ForgetClient(client); };
+  for (int i = 0; i < 3; ++i)
+    Dispatch(*state_, 1, R"({"command": "move", "pan_deg": 10, "wait": true})");
+  Dispatch(*state_, 2, R"({"command": "move", "pan_deg": 11, "wait": true})");
+  ASSERT_TRUE(out_.RunUntil([&] {
+    PollMoveWaiters(*state_);
+    return Replies(1) >= 1 && Replies(2) >= 1;
+  }));
+  out_.RunUntil([] { return false; }, 100);
+  EXPECT_EQ(Replies(1), 1u) << "answers to a client already gone";
+  EXPECT_EQ(Replies(2), 1u);
+  EXPECT_TRUE(state_->move_waiters.empty());
+  // The same when the deadline passes.
+  {
+    std::lock_guard l(*mu_);
+    script_->idle_after_polls = 1000000;
+  }
+  for (int i = 0; i < 3; ++i)
+    Dispatch(*state_, 3, R"({"command": "move", "pan_deg": 12, "wait": true})");
+  ASSERT_TRUE(out_.RunUntil([&] {
+    now_ms_ += 100;
+    PollMoveWaiters(*state_);
+    return Replies(3) >= 1 && state_->move_waiters.empty();
+  }));
+  EXPECT_EQ(out_.lines.back().json["code"], "device-error");
+}
+
 TEST_F(HandlerTest, AMoveThatNeverSettlesTimesOutWithDeviceError) {
   script_->idle_after_polls = 1000000;
   options_.config.recalibration.settle_timeout_ms = 500;

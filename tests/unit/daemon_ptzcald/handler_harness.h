@@ -98,7 +98,10 @@ class RecordingOutbox final : public Outbox {
     bool reply;  // false: an event
     nlohmann::json json;
   };
-  void Reply(int client, const std::string& line) override { Record(client, true, line); }
+  void Reply(int client, const std::string& line) override {
+    Record(client, true, line);
+    if (after_reply) after_reply(client);
+  }
   void Event(int client, const std::string& line) override { Record(client, false, line); }
   void Broadcast(std::string_view topic, const std::string& line, int except_client) override {
     for (const auto& [client, topics] : subs)
@@ -132,6 +135,9 @@ class RecordingOutbox final : public Outbox {
   }
   std::vector<Line> lines;
   std::map<int, std::set<std::string>> subs;
+  // Runs after each reply: a test makes it close the connection, as a half-closed client's last
+  // owed reply does.
+  std::function<void(int client)> after_reply;
 
  private:
   void Record(int client, bool reply, const std::string& line) {
@@ -162,7 +168,7 @@ class HandlerTest : public ::testing::Test {
   // Builds the state; a test may edit script_, options_ and the state directory first.
   void Build() {
     auto store = CalibrationStore::Open(dir_);
-    ASSERT_TRUE(store) << store.error();
+    ASSERT_TRUE(store) << store.error().message;
     worker_ = std::make_unique<DeviceWorker>(std::make_unique<FakeHead>(mu_, script_), nullptr);
     worker_->Start();
     state_ = std::make_unique<ServerState>(options_, *worker_, std::move(*store), SolveFn{}, out_);
