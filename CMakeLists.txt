@@ -1,6 +1,7 @@
 # ptzcal: PTZ camera drivers, online self-calibration library, and the ptzcald daemon.
 cmake_minimum_required(VERSION 3.25)
-project(ptzcal VERSION 0.1.0 LANGUAGES C CXX)
+project(ptzcal VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "PTZ camera drivers, online self-calibration and the ptzcald daemon")
 
 set(CMAKE_CXX_STANDARD 23)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -13,6 +14,7 @@ endif()
 option(PTZCAL_BUILD_TESTS "Build the unit and integration tests" ON)
 option(PTZCAL_BUILD_BENCH "Build the benchmarks and accuracy harnesses" ON)
 option(PTZCAL_WERROR "Treat compiler warnings as errors (CI)" OFF)
+option(PTZCAL_BUILD_MANPAGES "Build the manual pages (needs scdoc)" ON)
 option(PTZCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 if(PTZCAL_SANITIZE)
@@ -25,6 +27,8 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
+# What an install() without COMPONENT belongs to: the runtime package (docs/packaging.md).
+set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME runtime)
 include(PtzcalHelpers)
 
 find_package(Threads REQUIRED)
@@ -43,14 +47,25 @@ if(PTZCAL_BUILD_BENCH)
   find_package(benchmark REQUIRED)
 endif()
 
-# Every target includes from the project root: #include "calib/core/camera_model.h".
+# The release, for the programs' --version (a header of its own, so that a version bump rebuilds
+# only the three main.cpp files).
+configure_file(cmake/ptzcal_version.h.in ${PROJECT_BINARY_DIR}/generated/ptzcal_version.h @ONLY)
+add_library(ptzcal_version INTERFACE)
+target_include_directories(ptzcal_version INTERFACE ${PROJECT_BINARY_DIR}/generated)
+
+# Headers are included by their path from the project root (#include "calib/core/camera_model.h"),
+# each layer through an include root of its own, so that the include paths enforce the layering:
+# calib (math) sees only calib/, drivers see drivers/ and calib/, the daemon sees daemon/, drivers/
+# and calib/ but not tools/ (cmake/PtzcalHelpers.cmake, ptzcal_layer_include_dir).
 ptzcal_add_subdirectories(calib)
 ptzcal_add_subdirectories(drivers)
 ptzcal_add_subdirectories(daemon)
 ptzcal_add_subdirectories(tools)
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/systemd/CMakeLists.txt)
-  add_subdirectory(systemd)
-endif()
+add_subdirectory(systemd)
+add_subdirectory(docs/man)
+add_subdirectory(completions)
+include(PtzcalPackage)
+include(PtzcalCPack)
 if(PTZCAL_BUILD_TESTS)
   ptzcal_add_subdirectories(tests)
 endif()

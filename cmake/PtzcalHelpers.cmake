@@ -41,20 +41,75 @@ function(ptzcal_target_options target)
   endif()
 endfunction()
 
-# ptzcal_add_library(NAME SRCS a.cpp b.cpp DEPS lib1 lib2 [PRIVATE_DEPS ...])
-# A static library whose headers are included relative to the project root.
+# The layer a source folder belongs to: the first component of its path below the project root
+# (calib, drivers, daemon, tools), or "all" for tests/ and bench/, which may see every layer.
+function(ptzcal_layer_of dir out)
+  file(RELATIVE_PATH rel ${PROJECT_SOURCE_DIR} ${dir})
+  string(REGEX MATCH "^[^/]+" top "${rel}")
+  if(top MATCHES "^(calib|drivers|daemon|tools)$")
+    set(${out} ${top} PARENT_SCOPE)
+  else()
+    set(${out} all PARENT_SCOPE)
+  endif()
+endfunction()
+
+# The include root of a layer. Headers are included by their path from the project root
+# ("calib/core/camera_model.h"), but a layer's targets do not get the project root itself: they
+# get ${PROJECT_BINARY_DIR}/layers/<layer>, which holds one symlink, <layer> -> the source folder.
+# So a target sees its own layer and, through what it links, the layers below it, and nothing
+# else: calib cannot include drivers/ or daemon/, the daemon cannot include tools/. tests/ and
+# bench/ get the project root.
+function(ptzcal_layer_include_dir layer out)
+  if(layer STREQUAL "all")
+    set(${out} ${PROJECT_SOURCE_DIR} PARENT_SCOPE)
+    return()
+  endif()
+  set(root ${PROJECT_BINARY_DIR}/layers/${layer})
+  if(NOT EXISTS ${root}/${layer})
+    file(MAKE_DIRECTORY ${root})
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${layer} ${root}/${layer} SYMBOLIC)
+  endif()
+  set(${out} ${root} PARENT_SCOPE)
+endfunction()
+
+# Gives TARGET the include root of the layer its CMakeLists.txt lives in (PUBLIC for libraries,
+# so that what links them sees the same headers; PRIVATE for executables and tests).
+function(ptzcal_target_layer_includes target scope)
+  ptzcal_layer_of(${CMAKE_CURRENT_SOURCE_DIR} layer)
+  ptzcal_layer_include_dir(${layer} dir)
+  if(scope STREQUAL "PRIVATE")
+    target_include_directories(${target} PRIVATE ${dir})
+  else()
+    target_include_directories(${target} ${scope} $<BUILD_INTERFACE:${dir}>)
+  endif()
+  set_property(TARGET ${target} PROPERTY PTZCAL_LAYER ${layer})
+endfunction()
+
+# ptzcal_add_library(NAME SRCS a.cpp b.cpp DEPS lib1 lib2 [PRIVATE_DEPS ...] [NO_INSTALL])
+# A static library whose headers are included by their path from the project root, through the
+# include root of its layer. Libraries of calib/ and drivers/ are part of the installed package
+# (folded into ptzcal::calib and ptzcal::drivers by ptzcal_add_installed_library, with their
+# headers) unless NO_INSTALL says the library only serves tests and benchmarks.
 function(ptzcal_add_library name)
-  cmake_parse_arguments(ARG "" "" "SRCS;DEPS;PRIVATE_DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "NO_INSTALL" "" "SRCS;DEPS;PRIVATE_DEPS" ${ARGN})
   if(ARG_SRCS)
     add_library(${name} STATIC ${ARG_SRCS})
-    target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+    ptzcal_target_layer_includes(${name} PUBLIC)
     target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
     set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
     ptzcal_target_options(${name})
   else()
     add_library(${name} INTERFACE)
-    target_include_directories(${name} INTERFACE ${PROJECT_SOURCE_DIR})
+    ptzcal_target_layer_includes(${name} INTERFACE)
     target_link_libraries(${name} INTERFACE ${ARG_DEPS})
+  endif()
+  get_property(layer TARGET ${name} PROPERTY PTZCAL_LAYER)
+  if(NOT ARG_NO_INSTALL AND layer MATCHES "^(calib|drivers)$")
+    set_property(GLOBAL APPEND PROPERTY PTZCAL_INSTALL_MODULES_${layer} ${name})
+    # The public headers: every header of the library's folder, except the *_internal.h ones.
+    file(GLOB headers ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
+    list(FILTER headers EXCLUDE REGEX "_internal\\.h$")
+    set_property(TARGET ${name} PROPERTY PTZCAL_PUBLIC_HEADERS ${headers})
   endif()
 endfunction()
 
@@ -62,7 +117,7 @@ endfunction()
 function(ptzcal_add_executable name)
   cmake_parse_arguments(ARG "" "" "SRCS;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SRCS})
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  ptzcal_target_layer_includes(${name} PRIVATE)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS})
   ptzcal_target_options(${name})
 endfunction()

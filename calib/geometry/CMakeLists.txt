@@ -5,5 +5,6 @@ ptzcal_add_library(ptzcal_calib_geometry
   DEPS ptzcal_calib_core Eigen3::Eigen)
 # The synthetic protocols of Hartley Sections 10.1 and 13.1, shared by tests and bench.
 ptzcal_add_library(ptzcal_calib_geometry_experiment
+  NO_INSTALL
   SRCS hartley_experiment.cpp
   DEPS ptzcal_calib_geometry ptzcal_calib_synthetic)

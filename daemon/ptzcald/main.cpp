@@ -15,12 +15,13 @@
 #include "daemon/ptzcald/frame_solver.h"
 #include "daemon/ptzcald/hardware.h"
 #include "daemon/ptzcald/server.h"
+#include "ptzcal_version.h"
 
 namespace {
 
 PTZCAL_LOG_CATEGORY(kLog, "Main");
 
-constexpr const char* kRelease = "0.1.0";
+constexpr const char* kRelease = PTZCAL_VERSION_STRING;
 
 void Usage() {
   std::fprintf(stderr,

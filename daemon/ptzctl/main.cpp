@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "daemon/core/protocol.h"
+#include "ptzcal_version.h"
 
 namespace {
 
@@ -129,6 +130,7 @@ int ExitCodeFor(const json& error) {
 void PrintUsage() {
   std::fprintf(stderr,
                "usage: ptzctl [--socket PATH] [--json] [--timeout-ms N] COMMAND [ARGS]\n"
+               "       ptzctl --version\n"
                "commands:\n"
                "  status                          daemon, devices, job and calibration summary\n"
                "  position                        where the head is\n"
@@ -218,6 +220,10 @@ int main(int argc, char** argv) {
       opt.timeout_ms = static_cast<int>(*v);
     } else if (args[i] == "--help") {
       PrintUsage();
+      return kOk;
+    } else if (args[i] == "--version") {
+      std::printf("ptzctl %s (protocol %d.%d)\n", PTZCAL_VERSION_STRING, ptzcal::daemon::kProtoMajor,
+                  ptzcal::daemon::kProtoMinor);
       return kOk;
     } else {
       std::fprintf(stderr, "ptzctl: unknown option %s\n", args[i].c_str());

@@ -19,7 +19,11 @@ namespace {
 namespace io = calib::io;
 namespace sc = calib::selfcal;
 
-constexpr const char* kHelp = R"(usage: ptzcal selfcal --matches FILE [options]
+constexpr const char* kHelp = R"(usage: ptzcal selfcal IMAGE... [--angles FILE] [options]   (docs/imagecal.md)
+       ptzcal selfcal --matches FILE [options]
+
+The first form self-calibrates from the images themselves (`ptzcal selfcal IMAGE... --help` lists
+its options, as does docs/imagecal.md); the second, described here, from a matches file.
 
 Self-calibrates every problem of a matches file (docs/matches-format.md) and writes the results
 (docs/output-formats.md).
@@ -179,7 +183,7 @@ int Run(std::span<const std::string> args) {
   return all_ok ? kExitOk : kExitFailure;
 }
 
-const RegisterCommand kRegister("selfcal", "self-calibrate rotating cameras from a matches file", Run);
+const RegisterCommand kRegister("selfcal", "self-calibrate rotating cameras from images or a matches file", Run);
 
 }  // namespace
 }  // namespace ptzcal::tools

@@ -3,15 +3,19 @@
 #include <string>
 #include <vector>
 
+#include "ptzcal_version.h"
 #include "tools/ptzcal/command.h"
 
 namespace {
 
 void PrintHelp() {
-  std::printf("usage: ptzcal COMMAND [OPTIONS...]\n\ncommands:\n");
+  std::printf("usage: ptzcal COMMAND [OPTIONS...]\n"
+              "       ptzcal selfcal IMAGE... [--angles FILE] [options]   calibrate from images\n"
+              "       ptzcal selfcal --matches FILE [options]             calibrate from matches\n"
+              "       ptzcal --version\n\ncommands:\n");
   for (const auto& [name, cmd] : ptzcal::tools::CommandRegistry())
     std::printf("  %-10s %s\n", name.c_str(), cmd.summary.c_str());
-  std::printf("\n`ptzcal COMMAND --help` describes a command; docs/cli.md has them all.\n");
+  std::printf("\n`ptzcal COMMAND --help` describes a command; ptzcal(1) and docs/cli.md have them all.\n");
 }
 
 }  // namespace
@@ -21,6 +25,10 @@ int main(int argc, char** argv) {
   if (args.empty() || args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
     PrintHelp();
     return args.empty() ? ptzcal::tools::kExitUsage : ptzcal::tools::kExitOk;
+  }
+  if (args[0] == "--version") {
+    std::printf("ptzcal %s\n", PTZCAL_VERSION_STRING);
+    return ptzcal::tools::kExitOk;
   }
   auto& registry = ptzcal::tools::CommandRegistry();
   auto it = registry.find(args[0]);
