@@ -14,6 +14,11 @@ endif()
 option(PTZCAL_BUILD_TESTS "Build the unit and integration tests" ON)
 option(PTZCAL_BUILD_BENCH "Build the benchmarks and accuracy harnesses" ON)
 option(PTZCAL_WERROR "Treat compiler warnings as errors (CI)" OFF)
+# Each layer includes through its own include root, so that an include across the layering fails
+# to compile (cmake/PtzcalHelpers.cmake). CI turns it on (scripts/run-tests); off, every target
+# includes from the project root, which compiles the same objects with the same command lines as
+# a tree without layer roots and so reuses a compiler cache built from one.
+option(PTZCAL_LAYER_INCLUDES "Per-layer include roots that enforce the layering" OFF)
 option(PTZCAL_BUILD_MANPAGES "Build the manual pages (needs scdoc)" ON)
 option(PTZCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 

@@ -39,7 +39,6 @@ set(CPACK_DEBIAN_RUNTIME_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 
 set(CPACK_DEBIAN_DEV_PACKAGE_NAME libptzcal-dev)
 set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
-set(CPACK_DEBIAN_DEV_PACKAGE_ARCHITECTURE ${CMAKE_SYSTEM_PROCESSOR})
 # What the CMake package's find_dependency() and ptzcal.pc's Requires need.
 set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS
     "libeigen3-dev (>= 3.4), libceres-dev (>= 2.1), libopencv-dev (>= 4.6), nlohmann-json3-dev (>= 3.10), libgoogle-glog-dev")

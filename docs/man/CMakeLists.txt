@@ -17,9 +17,12 @@ foreach(src IN LISTS pages)
   string(REGEX MATCH "[0-9]$" section ${page})
   set(scd ${CMAKE_CURRENT_BINARY_DIR}/${page}.scd)
   configure_file(${src} ${scd} @ONLY)
-  set(out ${CMAKE_CURRENT_BINARY_DIR}/${page})
+  # Compressed, as Debian policy (and lintian) asks; gzip -n: no name or time stamp inside, so the
+  # page is the same bytes on every build.
+  set(out ${CMAKE_CURRENT_BINARY_DIR}/${page}.gz)
   add_custom_command(OUTPUT ${out}
-                     COMMAND ${PTZCAL_SCDOC} < ${scd} > ${out}
+                     COMMAND ${PTZCAL_SCDOC} < ${scd} > ${CMAKE_CURRENT_BINARY_DIR}/${page}
+                     COMMAND gzip -9nf ${CMAKE_CURRENT_BINARY_DIR}/${page}
                      DEPENDS ${scd}
                      COMMENT "scdoc ${page}"
                      VERBATIM)

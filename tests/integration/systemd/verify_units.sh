@@ -1,7 +1,9 @@
 #!/bin/sh
-# Installs the project into a staging directory (cmake --install with DESTDIR), then checks the
-# installed unit files with systemd-analyze verify. verify insists that ExecStart= is executable,
-# so the staged copy of the unit points at the staged ptzcald. Skips (exit 77) without systemd-analyze.
+# Installs the project into a staging directory (cmake --install with DESTDIR, prefix /usr as the
+# package does), then checks the installed units with systemd-analyze verify --root=STAGE: verify
+# insists that ExecStart= is executable, and under --root it looks for it in the stage. Also
+# checks that the unit runs the installed ptzcald with the installed configuration.
+# Skips (exit 77) without systemd-analyze.
 set -eu
 build_dir=$1
 if ! command -v systemd-analyze >/dev/null 2>&1; then
@@ -10,20 +12,20 @@ if ! command -v systemd-analyze >/dev/null 2>&1; then
 fi
 stage=$(mktemp -d)
 trap 'rm -rf "$stage"' EXIT
-DESTDIR="$stage" cmake --install "$build_dir" >/dev/null
-prefix=$(sed -n 's/^CMAKE_INSTALL_PREFIX:PATH=//p' "$build_dir/CMakeCache.txt")
-unit_dir=$(find "$stage" -type d -path '*/systemd/system' | head -n1)
-test -n "$unit_dir" || { echo "no unit directory installed"; exit 1; }
+DESTDIR="$stage" cmake --install "$build_dir" --prefix /usr --component runtime >/dev/null
+unit_dir=$(pkg-config systemd --variable=systemdsystemunitdir 2>/dev/null || echo /lib/systemd/system)
 for f in ptzcald.service ptzcald.socket; do
-  test -f "$unit_dir/$f" || { echo "missing $f"; exit 1; }
+  test -f "$stage$unit_dir/$f" || { echo "missing $unit_dir/$f"; exit 1; }
 done
-for f in sysusers.d/ptzcal.conf tmpfiles.d/ptzcal.conf; do
-  find "$stage" -path "*/$f" | grep -q . || { echo "missing $f"; exit 1; }
+for f in /usr/lib/sysusers.d/ptzcal.conf /usr/lib/tmpfiles.d/ptzcal.conf /etc/ptzcal/ptzcald.toml; do
+  test -f "$stage$f" || { echo "missing $f"; exit 1; }
 done
-sbin=$(grep '^ExecStart=' "$unit_dir/ptzcald.service" | sed 's/^ExecStart=\([^ ]*\).*/\1/')
-test -x "$stage$sbin" || { echo "ExecStart binary $sbin not installed"; exit 1; }
-mkdir "$stage/check"
-sed "s|^ExecStart=$sbin|ExecStart=$stage$sbin|" "$unit_dir/ptzcald.service" > "$stage/check/ptzcald.service"
-cp "$unit_dir/ptzcald.socket" "$stage/check/ptzcald.socket"
-systemd-analyze verify "$stage/check/ptzcald.service" "$stage/check/ptzcald.socket"
-echo "units verified (prefix $prefix)"
+exec_start=$(sed -n 's/^ExecStart=//p' "$stage$unit_dir/ptzcald.service")
+case $exec_start in
+  "/usr/sbin/ptzcald --config /etc/ptzcal/ptzcald.toml "*) ;;
+  *) echo "ExecStart=$exec_start: not the installed ptzcald with the installed configuration"; exit 1 ;;
+esac
+test -x "$stage/usr/sbin/ptzcald" || { echo "ExecStart binary not installed"; exit 1; }
+"$stage/usr/sbin/ptzcald" --check-config --config "$stage/etc/ptzcal/ptzcald.toml"
+"$(dirname "$0")/../../../scripts/verify-units" "$stage" "$unit_dir/ptzcald.service" "$unit_dir/ptzcald.socket"
+echo "units verified"
