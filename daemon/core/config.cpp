@@ -150,6 +150,85 @@ class Reader {
   bool failed_ = false;
 };
 
+
+// [mock]: the hidden true camera and head of the mock.
+void ParseMockSection(Reader& r, const toml::table& t, MockSection* m) {
+  r.CheckKeys(t, "mock", {"width", "height", "focal_wide_px", "focal_tele_px", "zoom_focal_table", "cx", "cy",
+                          "principal_point_shift_px", "distortion", "distortion_coeffs",
+                          "distortion_tele_coeffs", "pan_encoder_scale", "tilt_encoder_scale",
+                          "tilt_encoder_offset_deg", "collimation_deg", "trunnion_deg", "camera_roll_deg",
+                          "position_latency_ms", "backlash_deg", "max_speed_dps", "zoom_raw_max",
+                          "noise_sigma", "seed", "panorama_width"});
+  r.Integer(t, "mock", "width", &m->width, 16, 8192);
+  r.Integer(t, "mock", "height", &m->height, 16, 8192);
+  r.Number(t, "mock", "focal_wide_px", &m->focal_wide_px, 10, 1e6);
+  r.Number(t, "mock", "focal_tele_px", &m->focal_tele_px, 10, 1e6);
+  r.Number(t, "mock", "cx", &m->cx, 0, 8192);
+  r.Number(t, "mock", "cy", &m->cy, 0, 8192);
+  r.String(t, "mock", "distortion", &m->distortion, {"none", "poly", "analytic", "piecewise"});
+  r.NumberArray(t, "mock", "distortion_coeffs", &m->distortion_coeffs, -10, 10, 3);
+  r.NumberArray(t, "mock", "distortion_tele_coeffs", &m->distortion_tele_coeffs, -10, 10, 3);
+  r.Number(t, "mock", "pan_encoder_scale", &m->pan_encoder_scale, 0.5, 2);
+  r.Number(t, "mock", "tilt_encoder_scale", &m->tilt_encoder_scale, 0.5, 2);
+  r.Number(t, "mock", "tilt_encoder_offset_deg", &m->tilt_encoder_offset_deg, -10, 10);
+  r.Number(t, "mock", "collimation_deg", &m->collimation_deg, -10, 10);
+  r.Number(t, "mock", "trunnion_deg", &m->trunnion_deg, -10, 10);
+  r.Number(t, "mock", "camera_roll_deg", &m->camera_roll_deg, -45, 45);
+  r.Number(t, "mock", "position_latency_ms", &m->position_latency_ms, 0, 10000);
+  r.Number(t, "mock", "backlash_deg", &m->backlash_deg, 0, 5);
+  r.Number(t, "mock", "max_speed_dps", &m->max_speed_dps, 0.1, 10000);
+  r.Number(t, "mock", "zoom_raw_max", &m->zoom_raw_max, 1, 1e9);
+  r.Number(t, "mock", "noise_sigma", &m->noise_sigma, 0, 100);
+  r.Unsigned(t, "mock", "seed", &m->seed);
+  r.Integer(t, "mock", "panorama_width", &m->panorama_width, 256, 16384);
+  if (m->focal_tele_px < m->focal_wide_px) r.Fail("mock.focal_tele_px", "must not be below mock.focal_wide_px");
+
+  std::vector<double> shift;
+  r.NumberArray(t, "mock", "principal_point_shift_px", &shift, -8192, 8192, 2);
+  if (t.get("principal_point_shift_px")) {
+    if (shift.size() == 2) m->principal_point_shift_px = {shift[0], shift[1]};
+    else if (!r.failed()) r.Fail("mock.principal_point_shift_px", "expected [dx, dy]");
+  }
+  if (t.get("distortion_tele_coeffs") && m->distortion_tele_coeffs.size() != m->distortion_coeffs.size())
+    r.Fail("mock.distortion_tele_coeffs", "must have as many entries as mock.distortion_coeffs (" +
+                                              std::to_string(m->distortion_coeffs.size()) + ")");
+
+  if (const toml::node* n = t.get("zoom_focal_table")) {
+    const std::string name = "mock.zoom_focal_table";
+    const toml::array* a = n->as_array();
+    if (!a) return r.Fail(name, "expected an array of [zoom, focal_px] pairs, got " + Reader::TypeName(*n));
+    if (a->size() < 2 || a->size() > 64) return r.Fail(name, "needs 2 to 64 [zoom, focal_px] pairs");
+    std::vector<std::pair<double, double>> table;
+    for (size_t i = 0; i < a->size(); ++i) {
+      const std::string entry = name + "[" + std::to_string(i) + "]";
+      const toml::array* pair = a->get(i)->as_array();
+      if (!pair || pair->size() != 2) return r.Fail(entry, "expected [zoom, focal_px]");
+      double v[2];
+      for (size_t j = 0; j < 2; ++j) {
+        const toml::node& e = *pair->get(j);
+        if (auto x = e.value_exact<int64_t>()) v[j] = static_cast<double>(*x);
+        else if (auto y = e.value_exact<double>()) v[j] = *y;
+        else return r.Fail(entry, "expected a number, got " + Reader::TypeName(e));
+        if (!std::isfinite(v[j])) return r.Fail(entry, "must be finite");
+      }
+      if (v[0] < 0.0 || v[0] > 1.0) return r.Fail(entry, "zoom must be in [0, 1]");
+      if (v[1] < 10.0 || v[1] > 1e6) return r.Fail(entry, "focal_px must be in [10, 1e+06]");
+      if (i > 0 && !(v[0] > table.back().first)) return r.Fail(entry, "zoom must increase strictly");
+      table.emplace_back(v[0], v[1]);
+    }
+    if (table.front().first != 0.0 || table.back().first != 1.0)
+      return r.Fail(name, "must start at zoom 0 and end at zoom 1");
+    const bool rising = table.back().second >= table.front().second;
+    for (size_t i = 1; i < table.size(); ++i)
+      if (rising ? table[i].second < table[i - 1].second : table[i].second > table[i - 1].second)
+        return r.Fail(name + "[" + std::to_string(i) + "]", "focal_px must be monotone in zoom");
+    m->zoom_focal_table = std::move(table);
+    // The table is the focal law; the two end keys follow it, so nothing reads a stale value.
+    m->focal_wide_px = m->zoom_focal_table.front().second;
+    m->focal_tele_px = m->zoom_focal_table.back().second;
+  }
+}
+
 }  // namespace
 
 std::expected<Config, std::string> ParseConfig(const std::string& toml_text, const std::string& origin) {
@@ -255,29 +334,7 @@ std::expected<Config, std::string> ParseConfig(const std::string& toml_text, con
     r.String(*t, "monitor", "action", &c.monitor.action, {"warn", "recalibrate"});
     r.Integer(*t, "monitor", "min_interval_s", &c.monitor.min_interval_s, 0, 86400 * 365);
   }
-  if (const toml::table* t = r.Section(root, "mock")) {
-    r.CheckKeys(*t, "mock", {"width", "height", "focal_wide_px", "focal_tele_px", "cx", "cy",
-                             "distortion", "distortion_coeffs", "pan_encoder_scale",
-                             "tilt_encoder_scale", "max_speed_dps", "zoom_raw_max", "noise_sigma", "seed",
-                             "panorama_width"});
-    r.Integer(*t, "mock", "width", &c.mock.width, 16, 8192);
-    r.Integer(*t, "mock", "height", &c.mock.height, 16, 8192);
-    r.Number(*t, "mock", "focal_wide_px", &c.mock.focal_wide_px, 10, 1e6);
-    r.Number(*t, "mock", "focal_tele_px", &c.mock.focal_tele_px, 10, 1e6);
-    r.Number(*t, "mock", "cx", &c.mock.cx, 0, 8192);
-    r.Number(*t, "mock", "cy", &c.mock.cy, 0, 8192);
-    r.String(*t, "mock", "distortion", &c.mock.distortion, {"none", "poly", "analytic", "piecewise"});
-    r.NumberArray(*t, "mock", "distortion_coeffs", &c.mock.distortion_coeffs, -10, 10, 3);
-    r.Number(*t, "mock", "pan_encoder_scale", &c.mock.pan_encoder_scale, 0.5, 2);
-    r.Number(*t, "mock", "tilt_encoder_scale", &c.mock.tilt_encoder_scale, 0.5, 2);
-    r.Number(*t, "mock", "max_speed_dps", &c.mock.max_speed_dps, 0.1, 10000);
-    r.Number(*t, "mock", "zoom_raw_max", &c.mock.zoom_raw_max, 1, 1e9);
-    r.Number(*t, "mock", "noise_sigma", &c.mock.noise_sigma, 0, 100);
-    r.Unsigned(*t, "mock", "seed", &c.mock.seed);
-    r.Integer(*t, "mock", "panorama_width", &c.mock.panorama_width, 256, 16384);
-    if (c.mock.focal_tele_px < c.mock.focal_wide_px)
-      r.Fail("mock.focal_tele_px", "must not be below mock.focal_wide_px");
-  }
+  if (const toml::table* t = r.Section(root, "mock")) ParseMockSection(r, *t, &c.mock);
   if (r.failed()) return std::unexpected(r.errors());
   return c;
 }

@@ -3,9 +3,11 @@
 // typo never silently leaves a limit at its default.
 #pragma once
 
+#include <array>
 #include <expected>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace ptzcal::daemon {
@@ -65,17 +67,28 @@ struct MonitorSection {
 };
 
 // The mock camera's hidden "true" camera (used when ptz.driver or frames.source is "mock").
+// Each key's meaning is in docs/config.md; the defaults are the ideal head with a 3x lens.
 struct MockSection {
   int width = 640;
   int height = 480;
   double focal_wide_px = 700.0;  // focal at zoom 0
   double focal_tele_px = 2100.0; // focal at zoom 1; geometric in between
+  // (zoom, focal_px), zoom from 0 to 1, focal monotone; overrides focal_wide_px/focal_tele_px.
+  std::vector<std::pair<double, double>> zoom_focal_table;
   double cx = 326.0;
   double cy = 236.0;
+  std::array<double, 2> principal_point_shift_px{0.0, 0.0};  // at zoom 1, linear in zoom
   std::string distortion = "poly";
   std::vector<double> distortion_coeffs{-0.12, 0.02};
+  std::vector<double> distortion_tele_coeffs;  // at zoom 1, linear in zoom; empty: constant
   double pan_encoder_scale = 1.0;   // reported = true * scale
-  double tilt_encoder_scale = 1.0;
+  double tilt_encoder_scale = 1.0;  // reported = true * scale + tilt_encoder_offset_deg
+  double tilt_encoder_offset_deg = 0.0;
+  double collimation_deg = 0.0;     // base_from_cam = R_y(pan) R_z(trunnion) R_x(tilt)
+  double trunnion_deg = 0.0;        //                 R_y(collimation) R_z(camera_roll)
+  double camera_roll_deg = 0.0;
+  double position_latency_ms = 0.0;
+  double backlash_deg = 0.0;
   double max_speed_dps = 120.0;
   double zoom_raw_max = 16384.0;
   double noise_sigma = 1.0;  // grey levels

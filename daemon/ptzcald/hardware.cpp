@@ -59,11 +59,21 @@ drivers::SyntheticCamera MockCameraFromConfig(const MockSection& m) {
   c.image_size = {m.width, m.height};
   c.focal_wide_px = m.focal_wide_px;
   c.focal_tele_px = m.focal_tele_px;
+  c.zoom_focal_table = m.zoom_focal_table;
   c.cx = m.cx;
   c.cy = m.cy;
+  c.principal_point_shift_px = m.principal_point_shift_px;
   c.distortion.model = *calib::ParseDistortionModel(m.distortion);
   for (size_t i = 0; i < m.distortion_coeffs.size() && i < c.distortion.coeffs.size(); ++i)
     c.distortion.coeffs[i] = m.distortion_coeffs[i];
+  if (!m.distortion_tele_coeffs.empty()) {
+    std::array<double, calib::kMaxDistortionCoeffs> tele = c.distortion.coeffs;
+    for (size_t i = 0; i < m.distortion_tele_coeffs.size() && i < tele.size(); ++i) tele[i] = m.distortion_tele_coeffs[i];
+    c.distortion_tele_coeffs = tele;
+  }
+  c.collimation_deg = m.collimation_deg;
+  c.trunnion_deg = m.trunnion_deg;
+  c.camera_roll_deg = m.camera_roll_deg;
   c.noise_sigma = m.noise_sigma;
   c.scene_seed = m.seed;
   c.panorama_width = m.panorama_width;
@@ -95,6 +105,9 @@ std::expected<Hardware, std::string> MakeHardware(const Config& config, drivers:
     o.zoom_raw_max = config.mock.zoom_raw_max;
     o.pan_encoder_scale = config.mock.pan_encoder_scale;
     o.tilt_encoder_scale = config.mock.tilt_encoder_scale;
+    o.tilt_encoder_offset_deg = config.mock.tilt_encoder_offset_deg;
+    o.position_latency_ms = config.mock.position_latency_ms;
+    o.backlash_deg = config.mock.backlash_deg;
     hw.mock_head = o;
     auto m = std::make_unique<drivers::MockPtz>(o, clock);
     mock = m.get();

@@ -21,7 +21,18 @@ Result<void> MockPtz::Open() {
   std::lock_guard lock(mutex_);
   open_ = true;
   last_ns_ = clock_->NowNs();
+  history_.clear();
+  history_.push_back({last_ns_, pan_.pos, tilt_.pos, zoom_.pos});
   return {};
+}
+
+double MockPtz::PanToMotor(double reported) const { return reported / options_.pan_encoder_scale; }
+double MockPtz::TiltToMotor(double reported) const {
+  return (reported - options_.tilt_encoder_offset_deg) / options_.tilt_encoder_scale;
+}
+double MockPtz::PanToReported(double motor) const { return motor * options_.pan_encoder_scale; }
+double MockPtz::TiltToReported(double motor) const {
+  return motor * options_.tilt_encoder_scale + options_.tilt_encoder_offset_deg;
 }
 
 void MockPtz::Close() {
@@ -88,15 +99,57 @@ void MockPtz::StepAxis(Axis& a, double dt, double vmax, double amax, AxisRange r
   }
 }
 
+void MockPtz::TakeUpPlay(Axis& a, double play) {
+  // The output lies within [motor, motor + play]: pushed from below while the motor rises, from
+  // above (play later) once it has reversed and crossed the gap.
+  a.output = std::clamp(a.output, a.pos, a.pos + play);
+}
+
 void MockPtz::Advance() {
   const int64_t now = clock_->NowNs();
-  const double dt = (now - last_ns_) * 1e-9;
-  last_ns_ = now;
-  if (dt <= 0.0) return;
-  const double v = options_.max_speed_dps * speed_scale_;
-  StepAxis(pan_, dt, v, options_.acceleration_dps2, options_.pan_range_deg);
-  StepAxis(tilt_, dt, v, options_.acceleration_dps2, options_.tilt_range_deg);
-  StepAxis(zoom_, dt, options_.zoom_speed_per_s, 8.0 * options_.zoom_speed_per_s, {0.0, 1.0});
+  if (now <= last_ns_) return;
+  const double pan_play = options_.backlash_deg / std::abs(options_.pan_encoder_scale);
+  const double tilt_play = options_.backlash_deg / std::abs(options_.tilt_encoder_scale);
+  const bool keep_history = options_.position_latency_ms > 0.0;
+  if (!MovingLocked()) {
+    last_ns_ = now;
+    if (keep_history) history_.push_back({now, pan_.pos, tilt_.pos, zoom_.pos});
+  } else {
+    // Common sub-steps for all axes, so that the report's history has the motion's resolution.
+    const double v = options_.max_speed_dps * speed_scale_;
+    constexpr int64_t kStepNs = 2000000;
+    while (last_ns_ < now) {
+      const int64_t step_ns = std::min(kStepNs, now - last_ns_);
+      const double h = step_ns * 1e-9;
+      last_ns_ += step_ns;
+      StepAxis(pan_, h, v, options_.acceleration_dps2, options_.pan_range_deg);
+      StepAxis(tilt_, h, v, options_.acceleration_dps2, options_.tilt_range_deg);
+      StepAxis(zoom_, h, options_.zoom_speed_per_s, 8.0 * options_.zoom_speed_per_s, {0.0, 1.0});
+      TakeUpPlay(pan_, pan_play);
+      TakeUpPlay(tilt_, tilt_play);
+      if (keep_history) history_.push_back({last_ns_, pan_.pos, tilt_.pos, zoom_.pos});
+    }
+  }
+  if (keep_history) {
+    // Keep one sample at or before now - latency, and everything after it.
+    const int64_t horizon = now - static_cast<int64_t>(options_.position_latency_ms * 1e6);
+    while (history_.size() >= 2 && history_[1].t_ns <= horizon) history_.pop_front();
+  }
+}
+
+MockPtz::Sample MockPtz::ReportedMotorLocked() const {
+  Sample now{last_ns_, pan_.pos, tilt_.pos, zoom_.pos};
+  if (options_.position_latency_ms <= 0.0 || history_.empty()) return now;
+  const int64_t t = last_ns_ - static_cast<int64_t>(options_.position_latency_ms * 1e6);
+  if (t <= history_.front().t_ns) return history_.front();  // still before anything moved
+  for (size_t i = 1; i < history_.size(); ++i) {
+    const Sample& a = history_[i - 1];
+    const Sample& b = history_[i];
+    if (b.t_ns < t) continue;
+    const double w = b.t_ns > a.t_ns ? static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns) : 1.0;
+    return {t, a.pan + w * (b.pan - a.pan), a.tilt + w * (b.tilt - a.tilt), a.zoom + w * (b.zoom - a.zoom)};
+  }
+  return now;
 }
 
 bool MockPtz::MovingLocked() const {
@@ -111,12 +164,12 @@ Result<void> MockPtz::MoveAbsolute(const AbsoluteMove& move) {
   // The head is commanded in reported (encoder) units, like real hardware.
   if (move.pan_deg) {
     if (auto r = CheckFinite(*move.pan_deg, "pan"); !r) return r;
-    const double t = *move.pan_deg / options_.pan_encoder_scale;
+    const double t = PanToMotor(*move.pan_deg);
     if (!options_.pan_range_deg.Contains(t)) return MakeError(Errc::kInvalidArgument, "pan beyond the mechanical range");
   }
   if (move.tilt_deg) {
     if (auto r = CheckFinite(*move.tilt_deg, "tilt"); !r) return r;
-    const double t = *move.tilt_deg / options_.tilt_encoder_scale;
+    const double t = TiltToMotor(*move.tilt_deg);
     if (!options_.tilt_range_deg.Contains(t)) return MakeError(Errc::kInvalidArgument, "tilt beyond the mechanical range");
   }
   std::optional<double> zoom = move.zoom;
@@ -131,12 +184,12 @@ Result<void> MockPtz::MoveAbsolute(const AbsoluteMove& move) {
   Advance();
   speed_scale_ = move.speed;
   if (move.pan_deg) {
-    pan_.target = *move.pan_deg / options_.pan_encoder_scale;
+    pan_.target = PanToMotor(*move.pan_deg);
     pan_.seeking = true;
     pan_.cont_speed = 0.0;
   }
   if (move.tilt_deg) {
-    tilt_.target = *move.tilt_deg / options_.tilt_encoder_scale;
+    tilt_.target = TiltToMotor(*move.tilt_deg);
     tilt_.seeking = true;
     tilt_.cont_speed = 0.0;
   }
@@ -155,10 +208,9 @@ Result<void> MockPtz::MoveRelative(const RelativeMove& move) {
     std::lock_guard lock(mutex_);
     if (!open_) return MakeError(Errc::kNotOpen, "mock head is not open");
     Advance();
-    const double pan_rep = pan_.pos * options_.pan_encoder_scale;
-    const double tilt_rep = tilt_.pos * options_.tilt_encoder_scale;
-    a.pan_deg = pan_rep + move.pan_deg;
-    a.tilt_deg = tilt_rep + move.tilt_deg;
+    // Relative to where the head's controller knows its motors are (no report latency).
+    a.pan_deg = PanToReported(pan_.pos) + move.pan_deg;
+    a.tilt_deg = TiltToReported(tilt_.pos) + move.tilt_deg;
     if (move.zoom != 0.0) a.zoom = zoom_.pos + move.zoom;
     a.speed = move.speed;
   }
@@ -204,12 +256,13 @@ Result<PtzPosition> MockPtz::Position() {
   if (!open_) return MakeError(Errc::kNotOpen, "mock head is not open");
   Advance();
   auto quantise = [this](double v) { return std::round(v / options_.step_deg) * options_.step_deg; };
+  const Sample reported = ReportedMotorLocked();
   PtzPosition p;
-  p.pan_deg = quantise(pan_.pos * options_.pan_encoder_scale);
-  p.tilt_deg = quantise(tilt_.pos * options_.tilt_encoder_scale);
-  p.zoom = zoom_.pos;
-  p.zoom_raw = std::round(zoom_.pos * options_.zoom_raw_max);
-  p.moving = MovingLocked();
+  p.pan_deg = quantise(PanToReported(reported.pan));
+  p.tilt_deg = quantise(TiltToReported(reported.tilt));
+  p.zoom = reported.zoom;
+  p.zoom_raw = std::round(reported.zoom * options_.zoom_raw_max);
+  p.moving = MovingLocked();  // the true motion, not the lagging report
   return p;
 }
 
@@ -231,7 +284,7 @@ Result<void> MockPtz::WaitIdle(int timeout_ms) {
 MockPose MockPtz::TruePose() {
   std::lock_guard lock(mutex_);
   Advance();
-  return {pan_.pos, tilt_.pos, zoom_.pos};
+  return {pan_.output, tilt_.output, zoom_.pos};
 }
 
 int MockPtz::commands_accepted() const {

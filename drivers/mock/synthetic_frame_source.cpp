@@ -2,16 +2,61 @@
 
 #include <cmath>
 
+#include "calib/core/rotation.h"
 #include "calib/vision/frame_renderer.h"
 
 namespace ptzcal::drivers {
 
 double SyntheticCamera::FocalAt(double zoom) const {
-  return focal_wide_px * std::pow(focal_tele_px / focal_wide_px, zoom);
+  if (zoom_focal_table.empty()) return focal_wide_px * std::pow(focal_tele_px / focal_wide_px, zoom);
+  const auto& t = zoom_focal_table;
+  if (zoom <= t.front().first) return t.front().second;
+  for (size_t i = 1; i < t.size(); ++i) {
+    if (zoom > t[i].first) continue;
+    const double w = (zoom - t[i - 1].first) / (t[i].first - t[i - 1].first);
+    return std::exp((1.0 - w) * std::log(t[i - 1].second) + w * std::log(t[i].second));
+  }
+  return t.back().second;
 }
 
 calib::Intrinsics SyntheticCamera::IntrinsicsAt(double zoom) const {
-  return calib::Intrinsics::SquarePixels(FocalAt(zoom), cx, cy);
+  // The default (no shift) keeps cx, cy bit for bit.
+  const double x = principal_point_shift_px[0] == 0.0 ? cx : cx + zoom * principal_point_shift_px[0];
+  const double y = principal_point_shift_px[1] == 0.0 ? cy : cy + zoom * principal_point_shift_px[1];
+  return calib::Intrinsics::SquarePixels(FocalAt(zoom), x, y);
+}
+
+calib::Distortion SyntheticCamera::DistortionAt(double zoom) const {
+  calib::Distortion d = distortion;
+  if (distortion_tele_coeffs)
+    for (size_t i = 0; i < d.coeffs.size(); ++i)
+      d.coeffs[i] = (1.0 - zoom) * distortion.coeffs[i] + zoom * (*distortion_tele_coeffs)[i];
+  return d;
+}
+
+Eigen::Matrix3d SyntheticCamera::BaseFromCam(double pan_deg, double tilt_deg) const {
+  using calib::DegToRad;
+  return calib::RotY(DegToRad(pan_deg)) * calib::RotZ(DegToRad(trunnion_deg)) *
+         calib::RotX(DegToRad(tilt_deg)) * calib::RotY(DegToRad(collimation_deg)) *
+         calib::RotZ(DegToRad(camera_roll_deg));
+}
+
+std::string SyntheticCamera::Validate() const {
+  if (!(focal_wide_px > 0.0) || !(focal_tele_px > 0.0)) return "focal lengths must be positive";
+  if (zoom_focal_table.empty()) return {};
+  const auto& t = zoom_focal_table;
+  if (t.size() < 2) return "zoom_focal_table needs at least two entries";
+  if (t.front().first != 0.0 || t.back().first != 1.0)
+    return "zoom_focal_table must start at zoom 0 and end at zoom 1";
+  const bool rising = t.back().second >= t.front().second;
+  for (size_t i = 0; i < t.size(); ++i) {
+    if (!(t[i].second > 0.0) || !std::isfinite(t[i].second)) return "zoom_focal_table: focal lengths must be positive";
+    if (i == 0) continue;
+    if (!(t[i].first > t[i - 1].first)) return "zoom_focal_table: zoom must increase strictly";
+    if (rising ? t[i].second < t[i - 1].second : t[i].second > t[i - 1].second)
+      return "zoom_focal_table: focal length must be monotone in zoom";
+  }
+  return {};
 }
 
 SyntheticFrameSource::SyntheticFrameSource(SyntheticCamera camera, PoseFn pose, Clock* clock)
@@ -22,6 +67,8 @@ SyntheticFrameSource::~SyntheticFrameSource() = default;
 Result<void> SyntheticFrameSource::Open() {
   std::lock_guard lock(mutex_);
   if (open_) return {};
+  if (const std::string bad = camera_.Validate(); !bad.empty())
+    return MakeError(Errc::kInvalidArgument, "synthetic camera: " + bad);
   if (!renderer_) {
     calib::vision::SceneOptions scene;
     scene.seed = camera_.scene_seed;
@@ -76,8 +123,11 @@ Result<Frame> SyntheticFrameSource::Grab(int timeout_ms) {
   spec.frame_index = static_cast<int>(sequence_ % 1000000);
   spec.image_size = camera_.image_size;
   spec.intrinsics = camera_.IntrinsicsAt(pose.zoom);
-  spec.distortion = camera_.distortion;
-  spec.angles = {pose.pan_deg, pose.tilt_deg, 0.0};
+  spec.distortion = camera_.DistortionAt(pose.zoom);
+  if (camera_.collimation_deg == 0.0 && camera_.trunnion_deg == 0.0 && camera_.camera_roll_deg == 0.0)
+    spec.angles = {pose.pan_deg, pose.tilt_deg, 0.0};  // exactly R_y(pan) R_x(tilt)
+  else  // any rotation with |tilt| < 90 deg is some R_y R_x R_z: the renderer's parameterisation
+    spec.angles = calib::PanTiltRollFromOrientation(camera_.BaseFromCam(pose.pan_deg, pose.tilt_deg));
   spec.supersample = camera_.supersample;
   spec.noise_sigma = camera_.noise_sigma;
   spec.noise_seed = camera_.scene_seed * 7919 + 1;

@@ -69,6 +69,85 @@ TEST(Config, ErrorsNameTheKey) {
   }
 }
 
+// The mock's realism keys, on a 30x head with every fault set.
+TEST(Config, ReadsTheMockRealismKeys) {
+  auto c = ParseConfig(R"(
+[mock]
+focal_wide_px = 900
+zoom_focal_table = [[0, 700], [0.3, 2000], [0.6, 7000.5], [1, 21000]]
+principal_point_shift_px = [8, -6.5]
+distortion_coeffs = [-0.10, 0.0]
+distortion_tele_coeffs = [0.01, -0.002]
+pan_encoder_scale = 1.004
+tilt_encoder_scale = 0.997
+tilt_encoder_offset_deg = 0.7
+collimation_deg = 0.3
+trunnion_deg = -0.2
+camera_roll_deg = 0.5
+position_latency_ms = 150
+backlash_deg = 0.1
+)", "t.toml");
+  ASSERT_TRUE(c) << c.error();
+  const MockSection& m = c->mock;
+  ASSERT_EQ(m.zoom_focal_table.size(), 4u);
+  EXPECT_DOUBLE_EQ(m.zoom_focal_table[2].first, 0.6);
+  EXPECT_DOUBLE_EQ(m.zoom_focal_table[2].second, 7000.5);
+  // The table overrides the end keys.
+  EXPECT_DOUBLE_EQ(m.focal_wide_px, 700.0);
+  EXPECT_DOUBLE_EQ(m.focal_tele_px, 21000.0);
+  EXPECT_DOUBLE_EQ(m.principal_point_shift_px[0], 8.0);
+  EXPECT_DOUBLE_EQ(m.principal_point_shift_px[1], -6.5);
+  ASSERT_EQ(m.distortion_tele_coeffs.size(), 2u);
+  EXPECT_DOUBLE_EQ(m.distortion_tele_coeffs[1], -0.002);
+  EXPECT_DOUBLE_EQ(m.tilt_encoder_offset_deg, 0.7);
+  EXPECT_DOUBLE_EQ(m.collimation_deg, 0.3);
+  EXPECT_DOUBLE_EQ(m.trunnion_deg, -0.2);
+  EXPECT_DOUBLE_EQ(m.camera_roll_deg, 0.5);
+  EXPECT_DOUBLE_EQ(m.position_latency_ms, 150.0);
+  EXPECT_DOUBLE_EQ(m.backlash_deg, 0.1);
+}
+
+TEST(Config, MockRealismDefaultsAreTheIdealHead) {
+  auto c = ParseConfig("", "t.toml");
+  ASSERT_TRUE(c) << c.error();
+  const MockSection& m = c->mock;
+  EXPECT_TRUE(m.zoom_focal_table.empty());
+  EXPECT_TRUE(m.distortion_tele_coeffs.empty());
+  EXPECT_EQ(m.principal_point_shift_px[0], 0.0);
+  EXPECT_EQ(m.principal_point_shift_px[1], 0.0);
+  EXPECT_EQ(m.tilt_encoder_offset_deg, 0.0);
+  EXPECT_EQ(m.collimation_deg + m.trunnion_deg + m.camera_roll_deg, 0.0);
+  EXPECT_EQ(m.position_latency_ms, 0.0);
+  EXPECT_EQ(m.backlash_deg, 0.0);
+}
+
+TEST(Config, MockRealismErrorsNameTheKey) {
+  struct Case {
+    const char* toml;
+    const char* key;
+    const char* what;
+  } cases[] = {
+      {"[mock]\nzoom_focal_table = [[0, 700], [0.5, 600], [1, 2000]]\n", "mock.zoom_focal_table[1]", "monotone"},
+      {"[mock]\nzoom_focal_table = [[0, 700], [0, 800], [1, 2000]]\n", "mock.zoom_focal_table[1]", "increase"},
+      {"[mock]\nzoom_focal_table = [[0.1, 700], [1, 2000]]\n", "mock.zoom_focal_table", "zoom 0"},
+      {"[mock]\nzoom_focal_table = [[0, 700]]\n", "mock.zoom_focal_table", "pairs"},
+      {"[mock]\nzoom_focal_table = [[0, 700, 1], [1, 2000]]\n", "mock.zoom_focal_table[0]", "[zoom, focal_px]"},
+      {"[mock]\nzoom_focal_table = [[0, \"wide\"], [1, 2000]]\n", "mock.zoom_focal_table[0]", "number"},
+      {"[mock]\nzoom_focal_table = 700\n", "mock.zoom_focal_table", "array"},
+      {"[mock]\nprincipal_point_shift_px = [8]\n", "mock.principal_point_shift_px", "[dx, dy]"},
+      {"[mock]\ndistortion_tele_coeffs = [0.1]\n", "mock.distortion_tele_coeffs", "as many"},
+      {"[mock]\nbacklash_deg = -0.1\n", "mock.backlash_deg", "must be in"},
+      {"[mock]\nposition_latency_ms = \"slow\"\n", "mock.position_latency_ms", "number"},
+      {"[mock]\ncollimation_deg = 20\n", "mock.collimation_deg", "must be in"},
+  };
+  for (const Case& k : cases) {
+    auto c = ParseConfig(k.toml, "t.toml");
+    ASSERT_FALSE(c) << k.toml;
+    EXPECT_NE(c.error().find(std::string(k.key) + ":"), std::string::npos) << c.error();
+    EXPECT_NE(c.error().find(k.what), std::string::npos) << c.error();
+  }
+}
+
 TEST(Config, SyntaxErrorGivesLineAndColumn) {
   auto c = ParseConfig("[daemon]\nsocket = \n", "t.toml");
   ASSERT_FALSE(c);
