@@ -42,11 +42,11 @@ function(ptzcal_target_options target)
 endfunction()
 
 # The layer a source folder belongs to: the first component of its path below the project root
-# (calib, drivers, daemon, tools), or "all" for tests/ and bench/, which may see every layer.
+# (base, calib, drivers, daemon, tools), or "all" for tests/ and bench/, which may see every layer.
 function(ptzcal_layer_of dir out)
   file(RELATIVE_PATH rel ${PROJECT_SOURCE_DIR} ${dir})
   string(REGEX MATCH "^[^/]+" top "${rel}")
-  if(top MATCHES "^(calib|drivers|daemon|tools)$")
+  if(top MATCHES "^(base|calib|drivers|daemon|tools)$")
     set(${out} ${top} PARENT_SCOPE)
   else()
     set(${out} all PARENT_SCOPE)
@@ -87,9 +87,10 @@ endfunction()
 
 # ptzcal_add_library(NAME SRCS a.cpp b.cpp DEPS lib1 lib2 [PRIVATE_DEPS ...] [NO_INSTALL])
 # A static library whose headers are included by their path from the project root, through the
-# include root of its layer. Libraries of calib/ and drivers/ are part of the installed package
-# (folded into ptzcal::calib and ptzcal::drivers by ptzcal_add_installed_library, with their
-# headers) unless NO_INSTALL says the library only serves tests and benchmarks.
+# include root of its layer. Libraries of base/, calib/ and drivers/ are part of the installed
+# package (folded into ptzcal::base, ptzcal::calib and ptzcal::drivers by
+# ptzcal_add_installed_library, with their headers) unless NO_INSTALL says the library only
+# serves tests and benchmarks.
 function(ptzcal_add_library name)
   cmake_parse_arguments(ARG "NO_INSTALL" "" "SRCS;DEPS;PRIVATE_DEPS" ${ARGN})
   if(ARG_SRCS)
@@ -104,7 +105,7 @@ function(ptzcal_add_library name)
     target_link_libraries(${name} INTERFACE ${ARG_DEPS})
   endif()
   get_property(layer TARGET ${name} PROPERTY PTZCAL_LAYER)
-  if(NOT layer MATCHES "^(calib|drivers)$")
+  if(NOT layer MATCHES "^(base|calib|drivers)$")
     return()
   endif()
   # The headers of a library: those of its folder and of the folders of its sources.

@@ -74,10 +74,21 @@ function(ptzcal_add_installed_library layer)
   set(PTZCAL_${layer}_MODULES ${modules} PARENT_SCOPE)
 endfunction()
 
-ptzcal_add_installed_library(calib)
+# base/ (logging under everything), when the tree has it, is an archive of its own that the
+# others link; ptzcal.pc names it last.
+set(PTZCAL_BASE_DEP "")
+set(PTZCAL_PC_BASE_LIB "")
+get_property(PTZCAL_BASE_MODULES GLOBAL PROPERTY PTZCAL_INSTALL_MODULES_base)
+if(PTZCAL_BASE_MODULES)
+  ptzcal_add_installed_library(base)
+  set(PTZCAL_BASE_DEP ptzcal_base)
+  set(PTZCAL_PC_BASE_LIB " -lptzcal_base")
+endif()
+ptzcal_add_installed_library(calib DEPS ${PTZCAL_BASE_DEP})
 # The driver interfaces (ptz_driver.h, frame_source.h) sit at the top of drivers/.
 file(GLOB PTZCAL_DRIVER_INTERFACE_HEADERS ${PROJECT_SOURCE_DIR}/drivers/*.h)
-ptzcal_add_installed_library(drivers DEPS ptzcal_calib EXTRA_HEADERS ${PTZCAL_DRIVER_INTERFACE_HEADERS})
+ptzcal_add_installed_library(drivers DEPS ptzcal_calib ${PTZCAL_BASE_DEP}
+                             EXTRA_HEADERS ${PTZCAL_DRIVER_INTERFACE_HEADERS})
 
 # The OpenCV modules the archives link, for find_dependency(OpenCV COMPONENTS ...).
 get_property(PTZCAL_INSTALLED_DEPS GLOBAL PROPERTY PTZCAL_INSTALLED_DEPS)

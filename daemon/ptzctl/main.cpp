@@ -143,6 +143,7 @@ void PrintUsage() {
                "  subscribe EVENT...              print events (position progress calibration drift)\n"
                "  reload                          re-read the configuration\n"
                "  log-level LEVEL [--category C]  change a log level at run time\n"
+               "  metrics                         the daemon's metrics, Prometheus text format\n"
                "The socket defaults to $PTZCAL_SOCKET or /run/ptzcal/ptzcald.sock.\n");
 }
 
@@ -259,7 +260,7 @@ int main(int argc, char** argv) {
     return true;
   };
 
-  if (cmd == "status" || cmd == "position" || cmd == "stop" || cmd == "reload") {
+  if (cmd == "status" || cmd == "position" || cmd == "stop" || cmd == "reload" || cmd == "metrics") {
     if (!rest.empty()) {
       std::fprintf(stderr, "ptzctl %s: takes no arguments\n", cmd.c_str());
       return kUsage;
@@ -409,6 +410,12 @@ int main(int argc, char** argv) {
       if (cmd == "subscribe") {
         job_id = -2;
         continue;
+      }
+      // The Prometheus text as it is, for a pipe into promtool or a file (docs/telemetry.md).
+      if (cmd == "metrics" && !opt.json_out && msg->contains("content") && (*msg)["content"].is_string()) {
+        const std::string content = (*msg)["content"].get<std::string>();
+        std::fwrite(content.data(), 1, content.size(), stdout);
+        return kOk;
       }
       if (cmd == "export" && msg->contains("content")) {
         const std::string content = (*msg)["content"].get<std::string>();
