@@ -1,8 +1,13 @@
-# The image front end (issue 4): synthetic frame renderer, features and matching, robust
-# homographies (OpenCV USAC MAGSAC++ and Hartley's LMedS with quadrant sampling), line features.
+# The image front end: synthetic frame renderer, features and matching, robust homographies
+# (OpenCV USAC MAGSAC++ and Hartley's LMedS with quadrant sampling), line features.
+#
+# The renderer (with the undistortion it uses) is a library of its own: the mock camera needs it
+# and nothing else of the front end, so the drivers, and the sanitizer build of their tests, do
+# not compile the feature and homography code.
+ptzcal_add_library(ptzcal_calib_render
+  SRCS undistort.cpp frame_renderer.cpp
+  DEPS ptzcal_calib_core opencv_core opencv_imgproc opencv_imgcodecs)
 set(PTZCAL_VISION_SRCS
-  undistort.cpp
-  frame_renderer.cpp
   features.cpp
   homography_fit.cpp
   robust_homography.cpp
@@ -10,5 +15,5 @@ set(PTZCAL_VISION_SRCS
 # calib/geometry (sorted before vision) provides the DLT (homography_fit.h).
 ptzcal_add_library(ptzcal_calib_vision
   SRCS ${PTZCAL_VISION_SRCS}
-  DEPS ptzcal_calib_core ptzcal_calib_geometry opencv_core opencv_imgproc opencv_imgcodecs
-       opencv_features2d opencv_calib3d opencv_video)
+  DEPS ptzcal_calib_render ptzcal_calib_core ptzcal_calib_geometry opencv_core opencv_imgproc
+       opencv_imgcodecs opencv_features2d opencv_calib3d opencv_video)

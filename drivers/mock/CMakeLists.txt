@@ -3,4 +3,4 @@
 ptzcal_add_library(ptzcal_drivers_mock
   SRCS mock_ptz.cpp synthetic_frame_source.cpp
   DEPS ptzcal_driver_common ptzcal_calib_core
-  PRIVATE_DEPS ptzcal_calib_vision)
+  PRIVATE_DEPS ptzcal_calib_render)
