@@ -151,8 +151,8 @@ The hidden true camera of the mock: *width*, *height* (640, 480), *focal_wide_px
 [ptz]
 driver = "pelco-d"
 device = "/dev/serial/by-id/usb-FTDI_FT232R_USB_UART_A1B2C3-if00-port0"
-baud = "2400"
-address = "1"
+baud = 2400
+address = 1
 
 [frames]
 source = "v4l2"
