@@ -230,16 +230,18 @@ std::expected<Config, std::string> ParseConfig(const std::string& toml_text, con
   if (const toml::table* t = r.Section(root, "recalibration")) {
     r.CheckKeys(*t, "recalibration", {"zoom_settings", "poses_per_zoom", "overlap", "distortion",
                                       "prior_sigma_deg", "max_rms_px", "max_focal_change",
-                                      "settle_timeout_ms"});
+                                      "settle_timeout_ms", "settle_interval_ms", "approach_deg"});
     r.NumberArray(*t, "recalibration", "zoom_settings", &c.recalibration.zoom_settings, 0, 1, 32);
     r.Integer(*t, "recalibration", "poses_per_zoom", &c.recalibration.poses_per_zoom, 2, 64);
     r.Number(*t, "recalibration", "overlap", &c.recalibration.overlap, 0.1, 0.9);
     r.String(*t, "recalibration", "distortion", &c.recalibration.distortion,
              {"none", "poly", "analytic", "piecewise"});
-    r.Number(*t, "recalibration", "prior_sigma_deg", &c.recalibration.prior_sigma_deg, 1e-6, 90);
+    r.Number(*t, "recalibration", "prior_sigma_deg", &c.recalibration.prior_sigma_deg, 0, 90);
     r.Number(*t, "recalibration", "max_rms_px", &c.recalibration.max_rms_px, 0.01, 100);
     r.Number(*t, "recalibration", "max_focal_change", &c.recalibration.max_focal_change, 0.001, 10);
     r.Integer(*t, "recalibration", "settle_timeout_ms", &c.recalibration.settle_timeout_ms, 100, 600000);
+    r.Integer(*t, "recalibration", "settle_interval_ms", &c.recalibration.settle_interval_ms, 0, 60000);
+    r.Number(*t, "recalibration", "approach_deg", &c.recalibration.approach_deg, 0, 10);
     if (c.recalibration.zoom_settings.empty())
       r.Fail("recalibration.zoom_settings", "needs at least one zoom setting");
   }

@@ -51,10 +51,21 @@ struct RecalibrationSection {
   int poses_per_zoom = 9;                  // the reference plus a ring around it
   double overlap = 0.4;                    // target overlap between the reference and a pose
   std::string distortion = "poly";         // none | poly | analytic | piecewise
-  double prior_sigma_deg = 0.5;            // the head's reported angles as soft priors
+  // The head's reported angles as soft priors with this sigma; 0 (default): one step of the
+  // head's encoder as it reports it (capabilities pan_step_deg / tilt_step_deg), or 0.5 deg when
+  // the head does not report its step.
+  double prior_sigma_deg = 0.0;
   double max_rms_px = 1.5;                 // validation before a result is committed
   double max_focal_change = 0.25;          // relative change from the previous calibration
   int settle_timeout_ms = 15000;           // wait-for-idle bound per move
+  // A frame is grabbed, and a position used, only once the reported position has held still for
+  // this long (job poses, `move` and `center` with wait): encoders that lag the motion, and
+  // mechanics that ring after the motor stops, settle within it.
+  int settle_interval_ms = 250;
+  // Every move ends with an increasing motion of at least this much on each axis it moves
+  // (pre-positioning below the target when needed, inside the soft limits), so that gear play is
+  // always taken up the same way.
+  double approach_deg = 0.5;
 };
 
 struct MonitorSection {

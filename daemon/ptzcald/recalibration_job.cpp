@@ -4,9 +4,13 @@
 #include <chrono>
 #include <cmath>
 
+#include <cstdio>
+#include <thread>
+
 #include "calib/core/rotation.h"
-#include "calib/zoom/zoom_model.h"
 #include "daemon/core/log.h"
+#include "daemon/ptzcald/head_motion.h"
+#include "daemon/ptzcald/zoom_bootstrap.h"
 
 namespace ptzcal::daemon {
 namespace {
@@ -26,29 +30,22 @@ std::expected<T, std::string> Await(std::future<T> f, int timeout_ms) {
   }
 }
 
-// An initial focal length for planning: the zoom model of the previous calibration, or a guess
-// of 60 degrees horizontal field of view at zoom 0 growing 3x to zoom 1 (a typical small PTZ);
-// the overlap target leaves room for a guess off by a factor of two either way.
-double PlanningFocal(const std::optional<CalibrationRecord>& previous, double zoom_raw, double zoom,
-                     calib::ImageSize size) {
-  if (previous && !previous->zooms.empty()) {
-    std::vector<calib::ZoomSetting> s;
-    for (const ZoomCalibration& z : previous->zooms)
-      s.push_back({z.zoom_raw, z.intrinsics, z.distortion, z.stddev});
-    if (auto m = calib::ZoomModel::Fit(s)) {
-      auto q = m->At(zoom_raw);
-      if (!q.extrapolated) return q.intrinsics.fx;
-      // Extrapolating: scale by the guess's zoom law from the nearest setting.
-      const auto& near = std::abs(zoom_raw - m->settings().front().zoom_raw) <
-                                 std::abs(zoom_raw - m->settings().back().zoom_raw)
-                             ? previous->zooms.front()
-                             : previous->zooms.back();
-      return near.intrinsics.fx * std::pow(3.0, zoom - near.zoom);
-    }
-  }
-  const double f_wide = 0.5 * size.width / std::tan(calib::DegToRad(30.0));
-  return f_wide * std::pow(3.0, zoom);
+std::string ZoomName(double zoom) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", zoom);
+  return buf;
 }
+
+// Probe targets: image motion of at least kUsefulFraction of the frame (enough to measure the
+// focal length to a fraction of a percent, and for the closed form to see the rotation), aiming at
+// kAimFraction. The first probe is kFirstProbeDeg: small enough to keep the frames overlapping at
+// any focal length a PTZ head has.
+constexpr double kFirstProbeDeg = 0.1;
+constexpr double kUsefulFraction = 0.1;
+constexpr double kAimFraction = 0.2;
+constexpr int kMaxProbes = 6;
+// The zoom chain halves a step whose frames do not match, down to this much normalised zoom.
+constexpr double kMinZoomStep = 1.0 / 256.0;
 
 }  // namespace
 
@@ -124,26 +121,66 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
   if (!caps_or) return fail(caps_or.error());
   const drivers::PtzCapabilities caps = *caps_or;
 
-  // Moves, then polls for idle in short device tasks so that other clients' requests interleave.
-  auto move_and_settle = [&](const drivers::AbsoluteMove& m,
-                             bool honour_cancel = true) -> std::expected<drivers::PtzPosition, std::string> {
-    auto r = Await(worker.Call([m](Devices& d) { return d.ptz->MoveAbsolute(m); }), kDeviceCallTimeoutMs);
-    if (!r) return std::unexpected(r.error());
-    if (!*r) return std::unexpected("move refused: " + r->error().ToString());
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(cfg.recalibration.settle_timeout_ms);
-    for (;;) {
-      if (honour_cancel && cancel) return std::unexpected(std::string("cancelled"));
-      auto w = Await(worker.Call([](Devices& d) { return d.ptz->WaitIdle(100); }), kDeviceCallTimeoutMs);
-      if (!w) return std::unexpected(w.error());
-      if (*w) break;
-      if (w->error().code != drivers::Errc::kTimeout) return std::unexpected("while waiting for the head: " + w->error().ToString());
-      if (std::chrono::steady_clock::now() > deadline)
-        return std::unexpected("head did not settle within " + std::to_string(cfg.recalibration.settle_timeout_ms) + " ms");
-    }
+  // The plan handed to the solver: the angle priors' sigma follows the head's step unless set.
+  RecalibrationSection plan = cfg.recalibration;
+  if (!(plan.prior_sigma_deg > 0)) {
+    const double step = std::max(caps.pan_step_deg, caps.tilt_step_deg);
+    plan.prior_sigma_deg = step > 0 ? step : 0.5;
+  }
+  const ApproachOptions approach = ApproachOptionsFrom(plan, cfg.limits);
+
+  auto position = [&]() -> std::expected<drivers::PtzPosition, std::string> {
     auto p = Await(worker.Call([](Devices& d) { return d.ptz->Position(); }), kDeviceCallTimeoutMs);
     if (!p) return std::unexpected(p.error());
     if (!*p) return std::unexpected("position: " + p->error().ToString());
     return **p;
+  };
+  // Polls for idle in short device tasks so that other clients' requests interleave.
+  auto wait_idle = [&](std::chrono::steady_clock::time_point deadline, bool honour_cancel) -> std::expected<void, std::string> {
+    for (;;) {
+      if (honour_cancel && cancel) return std::unexpected(std::string("cancelled"));
+      auto w = Await(worker.Call([](Devices& d) { return d.ptz->WaitIdle(100); }), kDeviceCallTimeoutMs);
+      if (!w) return std::unexpected(w.error());
+      if (*w) return {};
+      if (w->error().code != drivers::Errc::kTimeout) return std::unexpected("while waiting for the head: " + w->error().ToString());
+      if (std::chrono::steady_clock::now() > deadline)
+        return std::unexpected("head did not settle within " + std::to_string(plan.settle_timeout_ms) + " ms");
+    }
+  };
+  auto command = [&](const drivers::AbsoluteMove& m) -> std::expected<void, std::string> {
+    auto r = Await(worker.Call([m](Devices& d) { return d.ptz->MoveAbsolute(m); }), kDeviceCallTimeoutMs);
+    if (!r) return std::unexpected(r.error());
+    if (!*r) return std::unexpected("move refused: " + r->error().ToString());
+    return {};
+  };
+  // Every move ends with an approach from below (head_motion.h), then waits for idle and for the
+  // reported position to hold still for settle_interval_ms.
+  auto move_and_settle = [&](const drivers::AbsoluteMove& m,
+                             bool honour_cancel = true) -> std::expected<drivers::PtzPosition, std::string> {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(plan.settle_timeout_ms);
+    auto now = position();
+    if (!now) return std::unexpected(now.error());
+    if (auto pre = PrePosition(*now, m, approach)) {
+      if (auto r = command(*pre); !r) return std::unexpected(r.error());
+      if (auto w = wait_idle(deadline, honour_cancel); !w) return std::unexpected(w.error());
+    }
+    if (auto r = command(m); !r) return std::unexpected(r.error());
+    if (auto w = wait_idle(deadline, honour_cancel); !w) return std::unexpected(w.error());
+    SettleTracker settle(plan.settle_interval_ms, caps.pan_step_deg, caps.tilt_step_deg);
+    const auto poll = std::chrono::milliseconds(std::clamp(plan.settle_interval_ms / 5, 10, 50));
+    for (;;) {
+      if (honour_cancel && cancel) return std::unexpected(std::string("cancelled"));
+      auto p = position();
+      if (!p) return std::unexpected(p.error());
+      settle.Update(*p, static_cast<int64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                                 std::chrono::steady_clock::now().time_since_epoch())
+                                                 .count()));
+      if (settle.Settled()) return *p;
+      if (std::chrono::steady_clock::now() > deadline)
+        return std::unexpected("the reported position did not hold still for " + std::to_string(plan.settle_interval_ms) +
+                               " ms within " + std::to_string(plan.settle_timeout_ms) + " ms");
+      std::this_thread::sleep_for(poll);
+    }
   };
 
   // However the job ends, the head goes back where it was and settles there (bounded), so that the
@@ -155,6 +192,10 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     if (caps.has_zoom) m.zoom_raw = home.zoom_raw;
     auto r = move_and_settle(m, /*honour_cancel=*/false);
     if (!r) PTZCAL_LOG(kLog, kWarning) << "job " << request.id << ": could not return the head to where it was: " << r.error();
+  };
+  auto abort = [&](std::string why) {
+    return_home();
+    return fail(std::move(why));
   };
 
   auto grab = [&]() -> std::expected<drivers::Frame, std::string> {
@@ -170,11 +211,39 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     if (!*f) return std::unexpected("grab: " + f->error().ToString());
     return std::move(**f);
   };
+  auto features_of = [&](const cv::Mat& grey) -> std::expected<calib::vision::Features, std::string> {
+    auto f = BootstrapFeatures(grey);
+    if (!f) return std::unexpected("features: " + f.error().ToString());
+    return std::move(*f);
+  };
 
-  const int nz = static_cast<int>(request.zoom_settings.size());
+  // Settings in increasing zoom: each is reached from the one before by the zoom chain.
+  std::vector<double> zooms = request.zoom_settings;
+  std::sort(zooms.begin(), zooms.end());
+  zooms.erase(std::unique(zooms.begin(), zooms.end()), zooms.end());
+  const int nz = static_cast<int>(zooms.size());
+  const double zoom_span_raw = caps.zoom_raw.max - caps.zoom_raw.min;
+
+  // What the next setting starts from: the last calibrated setting's reference frame, the pose
+  // it was taken at, and its calibration.
+  struct Chain {
+    calib::vision::Features features;
+    drivers::PtzPosition pose;
+    calib::Intrinsics intrinsics;
+    calib::Distortion distortion;
+    double zoom = 0.0;
+  };
+  std::optional<Chain> chain;
+
   for (int zi = 0; zi < nz; ++zi) {
-    const double zoom = request.zoom_settings[zi];
-    const double zoom_raw = caps.zoom_raw.min + zoom * (caps.zoom_raw.max - caps.zoom_raw.min);
+    const double zoom = zooms[zi];
+    const std::string where = "zoom " + ZoomName(zoom);
+    const double zoom_raw = caps.zoom_raw.min + zoom * zoom_span_raw;
+    const nlohmann::json tag{{"zoom", zoom}, {"zoom_index", zi}, {"zoom_count", nz}};
+    auto tagged = [&](nlohmann::json extra) {
+      for (auto& [k, v] : tag.items()) extra[k] = v;
+      return extra;
+    };
     ZoomSolveInput input;
     input.zoom = zoom;
     input.zoom_raw = zoom_raw;
@@ -182,77 +251,206 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       for (const ZoomCalibration& z : request.previous->zooms)
         if (std::abs(z.zoom_raw - zoom_raw) < 0.5) input.previous = z;
 
-    // Settle at the zoom first, so the focal estimate for planning matches what is grabbed.
-    drivers::AbsoluteMove zm;
-    zm.pan_deg = home.pan_deg;
-    zm.tilt_deg = home.tilt_deg;
-    if (caps.has_zoom) zm.zoom = zoom;
-    auto settled = move_and_settle(zm);
-    if (!settled) {
-      return_home();
-      return fail(settled.error());
+    // 1. The reference frame at this zoom, the head still, and what the zoom chain measures.
+    drivers::PtzPosition ref_pose;
+    drivers::Frame ref_frame;
+    calib::vision::Features ref_features;
+    Eigen::Vector2d principal_point;
+    std::optional<double> chain_focal;
+    if (!chain) {
+      drivers::AbsoluteMove zm;
+      zm.pan_deg = home.pan_deg;
+      zm.tilt_deg = home.tilt_deg;
+      if (caps.has_zoom) zm.zoom = zoom;
+      auto at = move_and_settle(zm);
+      if (!at) return abort(where + ": " + at.error());
+      auto f = grab();
+      if (!f) return abort(where + ": " + f.error());
+      auto feats = features_of(f->grey);
+      if (!feats) return abort(where + ": " + feats.error());
+      ref_pose = *at;
+      ref_frame = std::move(*f);
+      ref_features = std::move(*feats);
+      principal_point = calib::ImageSize{ref_frame.grey.cols, ref_frame.grey.rows}.Centre();
+    } else {
+      // Zoom with the head still, from the last calibrated setting; a step whose frames do not
+      // match is halved (an intermediate step inserted) until they do.
+      double z_cur = chain->zoom;
+      calib::vision::Features cur_features = chain->features;
+      calib::Intrinsics cur_k = chain->intrinsics;
+      calib::Distortion cur_d = chain->distortion;
+      double target = zoom;
+      int steps = 0;
+      while (z_cur < zoom) {
+        if (cancel) return abort("cancelled");
+        drivers::AbsoluteMove zm;
+        zm.zoom = target;
+        auto at = move_and_settle(zm);
+        if (!at) return abort(where + ": " + at.error());
+        auto f = grab();
+        if (!f) return abort(where + ": " + f.error());
+        auto feats = features_of(f->grey);
+        if (!feats) return abort(where + ": " + feats.error());
+        const calib::ImageSize size{f->grey.cols, f->grey.rows};
+        const ZoomStepMeasurement m = MeasureZoomStep(cur_features, *feats, size, cur_k, cur_d);
+        progress("zoom-step", ++steps, 0,
+                 tagged({{"from", z_cur}, {"to", target}, {"registered", m.registered}, {"focal_ratio", m.focal_ratio},
+                         {"reason", m.reason}}));
+        if (!m.registered) {
+          if (target - z_cur <= kMinZoomStep)
+            return abort(where + ": the zoom step from " + ZoomName(z_cur) + " to " + ZoomName(target) +
+                         " could not be registered even at the smallest step: " + m.reason);
+          target = 0.5 * (z_cur + target);
+          continue;
+        }
+        PTZCAL_LOG(kLog, kInfo) << "job " << request.id << ": zoom " << z_cur << " -> " << target << ": focal ratio "
+                                << m.focal_ratio << ", principal point (" << m.principal_point.x() << ", "
+                                << m.principal_point.y() << "), fit rms " << m.rms_px << " px";
+        cur_k = calib::Intrinsics::SquarePixels(cur_k.fx * m.focal_ratio, m.principal_point.x(), m.principal_point.y());
+        cur_features = std::move(*feats);
+        z_cur = target;
+        ref_pose = *at;
+        ref_frame = std::move(*f);
+        target = zoom;
+      }
+      ref_features = std::move(cur_features);
+      principal_point = {cur_k.cx, cur_k.cy};
+      chain_focal = cur_k.fx;
     }
-    auto first = grab();
-    if (!first) {
-      return_home();
-      return fail(first.error());
-    }
-    input.image_size = {first->grey.cols, first->grey.rows};
-    const double focal = PlanningFocal(request.previous, zoom_raw, zoom, input.image_size);
-    const auto poses = PlanPoses(home.pan_deg, home.tilt_deg, focal, input.image_size, cfg.recalibration, cfg.limits);
+    input.image_size = {ref_frame.grey.cols, ref_frame.grey.rows};
+
+    // 2. Probe: pan, then tilt, from the reference pose, growing from kFirstProbeDeg until the
+    // image moves by a useful fraction of the frame.
+    struct AxisProbe {
+      std::optional<double> focal_px, closed_form_px;
+      double weight = 0.0;
+    };
+    auto probe_axis = [&](bool pan_axis, double first_deg) -> std::expected<AxisProbe, std::string> {
+      const drivers::AxisRange lim = pan_axis ? approach.pan_limits_deg : approach.tilt_limits_deg;
+      const double base = pan_axis ? ref_pose.pan_deg : ref_pose.tilt_deg;
+      // Room on each side; the approach from below needs approach_deg under the lower pose.
+      const double up_room = lim.max - base;
+      const double down_room = base - lim.min;
+      double delta = first_deg;
+      AxisProbe best;
+      std::string last_reason = "no probe fitted inside the limits";
+      for (int k = 0; k < kMaxProbes; ++k) {
+        if (cancel) return std::unexpected(std::string("cancelled"));
+        const double sign = up_room >= delta || up_room >= down_room ? 1.0 : -1.0;
+        const double room = sign > 0 ? up_room : down_room;
+        const double d = std::min(delta, room);
+        if (!(d > 0)) break;
+        drivers::AbsoluteMove m;
+        m.pan_deg = ref_pose.pan_deg + (pan_axis ? sign * d : 0.0);
+        m.tilt_deg = ref_pose.tilt_deg + (pan_axis ? 0.0 : sign * d);
+        auto at = move_and_settle(m);
+        if (!at) return std::unexpected(at.error());
+        auto f = grab();
+        if (!f) return std::unexpected(f.error());
+        auto feats = features_of(f->grey);
+        if (!feats) return std::unexpected(feats.error());
+        const ProbeMeasurement pm = MeasureProbe(ref_features, *feats, input.image_size, principal_point, ref_pose.pan_deg,
+                                                 ref_pose.tilt_deg, at->pan_deg, at->tilt_deg);
+        nlohmann::json ev = tagged({{"axis", pan_axis ? "pan" : "tilt"}, {"angle_deg", sign * d}, {"registered", pm.registered},
+                                    {"motion_fraction", pm.motion_fraction}});
+        if (pm.focal_px) ev["focal_px"] = *pm.focal_px;
+        if (pm.closed_form_focal_px) ev["closed_form_focal_px"] = *pm.closed_form_focal_px;
+        progress("probe", k + 1, kMaxProbes, ev);
+        if (!pm.registered) {
+          last_reason = "the " + std::string(pan_axis ? "pan" : "tilt") + " probe of " + std::to_string(d) +
+                        " deg could not be registered with the reference: " + pm.reason;
+          if (best.focal_px) break;  // a useful measurement exists; larger moves lose overlap
+          if (k > 0) {
+            delta *= 0.5;
+            continue;
+          }
+          return std::unexpected(last_reason);
+        }
+        if (pm.focal_px) {
+          best.focal_px = pm.focal_px;
+          best.closed_form_px = pm.closed_form_focal_px;
+          best.weight = pm.motion_fraction;
+        }
+        if (pm.motion_fraction >= kUsefulFraction || d < delta) break;  // useful, or the limits allow no more
+        const double grow = pm.motion_fraction > 0 ? kAimFraction / pm.motion_fraction : 10.0;
+        delta = d * std::clamp(grow, 1.5, 10.0);
+      }
+      if (!best.focal_px) return std::unexpected(last_reason);
+      return best;
+    };
+    auto pan_probe = probe_axis(true, kFirstProbeDeg);
+    if (!pan_probe && pan_probe.error() == "cancelled") return abort("cancelled");
+    // The tilt probe starts from what the pan probe measured.
+    double tilt_first = kFirstProbeDeg;
+    if (pan_probe && pan_probe->focal_px)
+      tilt_first = std::max(kFirstProbeDeg, calib::RadToDeg(std::atan(kAimFraction * input.image_size.height / *pan_probe->focal_px)));
+    auto tilt_probe = probe_axis(false, tilt_first);
+    if (!tilt_probe && tilt_probe.error() == "cancelled") return abort("cancelled");
+    if (!pan_probe && !tilt_probe)
+      return abort(where + ": the focal length could not be measured: " + pan_probe.error() + "; " + tilt_probe.error());
+    double wsum = 0, fsum = 0;
+    for (const auto* p : {&pan_probe, &tilt_probe})
+      if (*p && (*p)->focal_px) {
+        const double w = std::max((*p)->weight, 1e-3);
+        wsum += w;
+        fsum += w * *(*p)->focal_px;
+      }
+    const double focal = fsum / wsum;
+    PTZCAL_LOG(kLog, kInfo) << "job " << request.id << ": " << where << ": probed focal " << focal << " px"
+                            << (chain_focal ? ", zoom chain " + std::to_string(*chain_focal) + " px" : std::string());
+    progress("bootstrap", zi + 1, nz, tagged({{"focal_px", focal}, {"principal_point", {principal_point.x(), principal_point.y()}}}));
+    if (chain_focal && std::abs(focal / *chain_focal - 1.0) > 0.25)
+      return abort(where + ": the probed focal length (" + std::to_string(focal) + " px) and the zoom chain's (" +
+                   std::to_string(*chain_focal) + " px) disagree by more than 25%");
+
+    // 3. The ring, planned from the focal just measured.
+    const auto poses = PlanPoses(home.pan_deg, home.tilt_deg, focal, input.image_size, plan, cfg.limits);
     const int total = static_cast<int>(poses.size());
     for (int i = 0; i < total; ++i) {
-      if (cancel) {
-        return_home();
-        return fail("cancelled");
-      }
-      progress("capture", i + 1, total, {{"zoom", zoom}, {"zoom_index", zi}, {"zoom_count", nz}});
+      if (cancel) return abort("cancelled");
+      progress("capture", i + 1, total, tag);
       drivers::AbsoluteMove m;
       m.pan_deg = poses[i].pan_deg;
       m.tilt_deg = poses[i].tilt_deg;
       auto at = move_and_settle(m);
-      if (!at) {
-        return_home();
-        return fail(at.error());
-      }
+      if (!at) return abort(where + ": " + at.error());
       auto frame = grab();
-      if (!frame) {
-        return_home();
-        return fail(frame.error());
-      }
+      if (!frame) return abort(where + ": " + frame.error());
       input.frames.push_back({frame->grey, at->pan_deg, at->tilt_deg, at->zoom, at->zoom_raw});
     }
-    auto solved = solve(input, cfg.recalibration, cancel, [&](const std::string& stage, int step, int total_steps) {
-      progress(stage, step, total_steps, {{"zoom", zoom}, {"zoom_index", zi}, {"zoom_count", nz}});
+    auto solved = solve(input, plan, cancel, [&](const std::string& stage, int step, int total_steps) {
+      progress(stage, step, total_steps, tag);
     });
-    if (!solved) {
-      return_home();
-      return fail("zoom " + std::to_string(zoom) + ": " + solved.error());
-    }
+    if (!solved) return abort(where + ": " + solved.error());
     // Validation before anything is committed.
     ZoomCalibration z = *solved;
     z.zoom = zoom;
     z.zoom_raw = zoom_raw;
-    if (!(z.rms_px <= cfg.recalibration.max_rms_px)) {
-      return_home();
-      return fail("zoom " + std::to_string(zoom) + ": residual " + std::to_string(z.rms_px) + " px exceeds max_rms_px " +
-                  std::to_string(cfg.recalibration.max_rms_px));
-    }
-    if (!(z.stddev.fx < 0.05 * z.intrinsics.fx)) {
-      return_home();
-      return fail("zoom " + std::to_string(zoom) + ": focal length poorly determined (stddev " + std::to_string(z.stddev.fx) + " px)");
-    }
+    if (!(z.rms_px <= plan.max_rms_px))
+      return abort(where + ": residual " + std::to_string(z.rms_px) + " px exceeds max_rms_px " + std::to_string(plan.max_rms_px));
+    if (!(z.stddev.fx < 0.05 * z.intrinsics.fx))
+      return abort(where + ": focal length poorly determined (stddev " + std::to_string(z.stddev.fx) + " px)");
     if (input.previous) {
       const double change = std::abs(z.intrinsics.fx / input.previous->intrinsics.fx - 1.0);
-      if (change > cfg.recalibration.max_focal_change) {
-        return_home();
-        return fail("zoom " + std::to_string(zoom) + ": focal changed by " + std::to_string(100 * change) +
-                    "% from the previous calibration (max_focal_change " +
-                    std::to_string(100 * cfg.recalibration.max_focal_change) + "%)");
-      }
+      if (change > plan.max_focal_change)
+        return abort(where + ": focal changed by " + std::to_string(100 * change) +
+                     "% from the previous calibration (max_focal_change " + std::to_string(100 * plan.max_focal_change) + "%)");
     }
     out.zooms.push_back(z);
     out.image_size = input.image_size;
+
+    // 4. The next setting zooms from here: back to the ring's first pose (approached from below,
+    // so the head points where it did when that frame was grabbed).
+    if (zi + 1 < nz) {
+      auto feats = features_of(input.frames.front().grey);
+      if (!feats) return abort(where + ": " + feats.error());
+      drivers::AbsoluteMove m;
+      m.pan_deg = poses.front().pan_deg;
+      m.tilt_deg = poses.front().tilt_deg;
+      auto at = move_and_settle(m);
+      if (!at) return abort(where + ": " + at.error());
+      chain = Chain{std::move(*feats), *at, z.intrinsics, z.distortion, zoom};
+    }
   }
   progress("return", 1, 1);
   return_home();

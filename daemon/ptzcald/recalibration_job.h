@@ -1,9 +1,12 @@
-// A recalibration job (issue 7, "Recalibration job"): plan poses around the current one, move,
-// wait until the head reports idle, grab frames, run the front end and the solvers, validate the
-// result against its residual, its standard deviations and the previous calibration, and hand it
-// to the event loop to commit; the head always returns to where it was. It runs on its own thread
-// (the long computation must not stall the event loop) and reaches the hardware only through the
-// device thread.
+// A recalibration job: for each zoom setting, in increasing zoom, bootstrap the focal length by
+// measurement (zoom_bootstrap.h: the zoom chain from the last calibrated setting with the head
+// still, then pan and tilt probes growing from 0.1 deg), plan a ring of poses from it, move (every
+// move approached from below and settled, head_motion.h), grab frames, run the front end and the
+// solvers, validate the result against its residual, its standard deviations and the previous
+// calibration, and hand it to the event loop to commit; the head always returns to where it was.
+// Nothing in the plan assumes a zoom law or a field of view. It runs on its own thread (the long
+// computation must not stall the event loop) and reaches the hardware only through the device
+// thread.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -54,7 +57,7 @@ struct PlannedPose {
 };
 
 // Poses for one zoom setting: the current pose first, then a ring around it whose offsets give
-// the configured overlap for a camera of focal `focal_px` (a 3x3 grid for 9 poses; panning first,
+// the configured overlap for a camera of focal `focal_px` (as measured by the bootstrap) (a 3x3 grid for 9 poses; panning first,
 // as Hartley advises), shifted as a whole to stay inside the soft limits.
 std::vector<PlannedPose> PlanPoses(double pan_deg, double tilt_deg, double focal_px, calib::ImageSize size,
                                    const RecalibrationSection& plan, const LimitsSection& limits);

@@ -1,0 +1,54 @@
+#include "daemon/ptzcald/head_motion.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ptzcal::daemon {
+
+ApproachOptions ApproachOptionsFrom(const RecalibrationSection& plan, const LimitsSection& limits) {
+  return {plan.approach_deg, {limits.pan_min_deg, limits.pan_max_deg}, {limits.tilt_min_deg, limits.tilt_max_deg}};
+}
+
+std::optional<drivers::AbsoluteMove> PrePosition(const drivers::PtzPosition& current, const drivers::AbsoluteMove& target,
+                                                 const ApproachOptions& o) {
+  if (!(o.approach_deg > 0.0)) return std::nullopt;
+  drivers::AbsoluteMove pre;
+  pre.speed = target.speed;
+  bool any = false;
+  // 1e-9: a head already exactly approach_deg below counts as below.
+  auto axis = [&](const std::optional<double>& t, double now, const drivers::AxisRange& lim, std::optional<double>* out) {
+    if (!t) return;
+    if (now <= *t - o.approach_deg + 1e-9) return;  // the move itself ends increasing by enough
+    const double p = std::max(*t - o.approach_deg, lim.min);
+    if (!(p < *t)) return;  // the target sits on the lower limit: nothing below it to come from
+    *out = p;
+    any = true;
+  };
+  axis(target.pan_deg, current.pan_deg, o.pan_limits_deg, &pre.pan_deg);
+  axis(target.tilt_deg, current.tilt_deg, o.tilt_limits_deg, &pre.tilt_deg);
+  if (!any) return std::nullopt;
+  return pre;
+}
+
+SettleTracker::SettleTracker(int interval_ms, double pan_step_deg, double tilt_step_deg)
+    : interval_ms_(interval_ms),
+      pan_tol_deg_(pan_step_deg > 0 ? 0.5 * pan_step_deg : 1e-6),
+      tilt_tol_deg_(tilt_step_deg > 0 ? 0.5 * tilt_step_deg : 1e-6) {}
+
+void SettleTracker::Update(const drivers::PtzPosition& p, int64_t now_ms) {
+  latest_ = p;
+  const bool same = anchor_ && !p.moving && !anchor_->moving && std::abs(p.pan_deg - anchor_->pan_deg) <= pan_tol_deg_ &&
+                    std::abs(p.tilt_deg - anchor_->tilt_deg) <= tilt_tol_deg_ &&
+                    std::abs(p.zoom_raw - anchor_->zoom_raw) <= 0.5;
+  if (!same) {
+    since_ms_ = now_ms;
+    settled_ = !p.moving && interval_ms_ <= 0;
+  } else {
+    settled_ = now_ms - since_ms_ >= interval_ms_;
+  }
+  // Compared with the first reading of the still period, so a slow creep cannot hide in the
+  // tolerance step by step.
+  if (!same) anchor_ = p;
+}
+
+}  // namespace ptzcal::daemon

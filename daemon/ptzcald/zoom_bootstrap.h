@@ -1,0 +1,61 @@
+// Measurements that bootstrap each zoom setting of a recalibration job before its ring of poses is
+// planned, so that nothing in the plan assumes a zoom law or a field of view:
+//  - a probe: one pure pan or tilt move of a reported angle from a reference frame; the image
+//    motion of the principal point under the registered homography, over what the reported angles
+//    predict for a unit focal length, is the focal length ("image shift over reported angle",
+//    which is what pins the focal length at narrow fields); Kim & Hong's closed form (Section 2.3,
+//    eqs 12-15, calib/pantilt/pan_tilt_closed_form.h) on the same matches is reported beside it;
+//  - a zoom step: two frames at the same pose and different zoom; the pure-zoom homography
+//    x1 = s (x0 - c0) + c1 gives the focal ratio s and, from the earlier setting's principal point
+//    c0, the new one c1 (Kim & Hong Section 2.2: with zero rotation only the ratio is observable).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <optional>
+#include <string>
+
+#include <opencv2/core/mat.hpp>
+
+#include "calib/core/camera_model.h"
+#include "calib/core/distortion.h"
+#include "calib/vision/features.h"
+
+namespace ptzcal::daemon {
+
+// The features every bootstrap measurement uses (those of the self-calibration front end).
+calib::Result<calib::vision::Features> BootstrapFeatures(const cv::Mat& grey);
+
+struct ProbeMeasurement {
+  bool registered = false;
+  std::string reason;            // why not, when !registered
+  int inliers = 0;
+  Eigen::Vector2d motion_px = Eigen::Vector2d::Zero();  // image motion of the principal point
+  double motion_fraction = 0.0;  // |motion| over the frame's extent along it
+  std::optional<double> focal_px;              // motion over the reported angles' prediction
+  std::optional<double> closed_form_focal_px;  // Kim-Hong f0, when the rotation reveals it
+};
+
+// `from` at reported pose (pan0, tilt0), `to` at (pan1, tilt1), same zoom. principal_point is the
+// current estimate (the image centre at the first setting). Orientation: calib/core/rotation.h.
+ProbeMeasurement MeasureProbe(const calib::vision::Features& from, const calib::vision::Features& to,
+                              calib::ImageSize size, const Eigen::Vector2d& principal_point, double pan0_deg,
+                              double tilt0_deg, double pan1_deg, double tilt1_deg);
+
+struct ZoomStepMeasurement {
+  bool registered = false;
+  std::string reason;
+  int inliers = 0;
+  double focal_ratio = 1.0;                                    // f(to) / f(from)
+  Eigen::Vector2d principal_point = Eigen::Vector2d::Zero();   // of `to`, pixels
+  double rms_px = 0.0;                                          // of the pure-zoom fit
+};
+
+// `from` is at a calibrated setting (its intrinsics and distortion), `to` at the next zoom, the
+// head still. Registration failures (too large a step for the frames to match) are reported, not
+// errors: the caller inserts an intermediate step.
+ZoomStepMeasurement MeasureZoomStep(const calib::vision::Features& from, const calib::vision::Features& to,
+                                    calib::ImageSize size, const calib::Intrinsics& from_intrinsics,
+                                    const calib::Distortion& from_distortion);
+
+}  // namespace ptzcal::daemon
