@@ -30,9 +30,10 @@ std::expected<DriftMeasurement, std::string> MeasureDrift(const DriftInput& in) 
 
   const ZoomCalibration& c = in.calibration;
   const Eigen::Matrix3d k = c.intrinsics.K();
+  // The record's encoder terms mean true = scale * reported + offset (docs/bundle.md).
   auto orientation = [&](const drivers::PtzPosition& p) {
-    return calib::OrientationFromPanTiltRoll(calib::DegToRad(p.pan_deg / c.pan_scale),
-                                             calib::DegToRad(p.tilt_deg / c.tilt_scale), 0.0);
+    return calib::OrientationFromPanTiltRoll(calib::DegToRad(c.pan_scale * p.pan_deg),
+                                             calib::DegToRad(c.tilt_scale * p.tilt_deg), 0.0);
   };
   const Eigen::Matrix3d h_pred =
       k * orientation(in.position_after).transpose() * orientation(in.position_before) * k.inverse();

@@ -30,6 +30,24 @@ std::optional<drivers::AbsoluteMove> PrePosition(const drivers::PtzPosition& cur
   return pre;
 }
 
+drivers::Result<void> MoveApproachingFromBelow(drivers::PtzDriver& ptz, const drivers::AbsoluteMove& target,
+                                               const ApproachOptions& options, int timeout_ms) {
+  auto check = [&](const std::optional<double>& v, const drivers::AxisRange& lim, const char* axis) -> drivers::Result<void> {
+    if (v && !(*v >= lim.min && *v <= lim.max))
+      return drivers::MakeError(drivers::Errc::kOutOfLimits, std::string(axis) + " target outside the soft limits");
+    return {};
+  };
+  if (auto r = check(target.pan_deg, options.pan_limits_deg, "pan"); !r) return r;
+  if (auto r = check(target.tilt_deg, options.tilt_limits_deg, "tilt"); !r) return r;
+  auto now = ptz.Position();
+  if (!now) return std::unexpected(now.error());
+  if (auto pre = PrePosition(*now, target, options)) {
+    if (auto r = ptz.MoveAbsolute(*pre); !r) return r;
+    if (auto r = ptz.WaitIdle(timeout_ms); !r) return r;
+  }
+  return ptz.MoveAbsolute(target);
+}
+
 SettleTracker::SettleTracker(int interval_ms, double pan_step_deg, double tilt_step_deg)
     : interval_ms_(interval_ms),
       pan_tol_deg_(pan_step_deg > 0 ? 0.5 * pan_step_deg : 1e-6),

@@ -33,6 +33,13 @@ ApproachOptions ApproachOptionsFrom(const RecalibrationSection& plan, const Limi
 std::optional<drivers::AbsoluteMove> PrePosition(const drivers::PtzPosition& current, const drivers::AbsoluteMove& target,
                                                  const ApproachOptions& options);
 
+// On the device thread: the pre-position (if any) and the wait for the head to reach it, bounded
+// by timeout_ms, then `target` sent. Returns once the final move is accepted (not completed).
+// The pre-position is never outside the limits; the target is checked by the soft-limit layer
+// before anything is sent, so a refused target moves nothing.
+drivers::Result<void> MoveApproachingFromBelow(drivers::PtzDriver& ptz, const drivers::AbsoluteMove& target,
+                                               const ApproachOptions& options, int timeout_ms);
+
 // Feeds reported positions with their time; Settled() once the position has held within
 // tolerance, and not `moving`, for the interval. Any change restarts the interval.
 class SettleTracker {
