@@ -36,7 +36,79 @@ bool ReadIntrinsics(const json& j, calib::Intrinsics* k, std::string* err, const
          ReadNumber(j, "cy", &k->cy, err, where);
 }
 
+double HeadTerm(const calib::HeadGeometry& g, int i) {
+  switch (i) {
+    case 0: return g.pan_scale;
+    case 1: return g.tilt_scale;
+    case 2: return g.tilt_offset_deg;
+    case 3: return g.collimation_deg;
+    case 4: return g.trunnion_deg;
+    default: return g.camera_roll_deg;
+  }
+}
+
+double* HeadTermPtr(calib::HeadGeometry& g, int i) {
+  switch (i) {
+    case 0: return &g.pan_scale;
+    case 1: return &g.tilt_scale;
+    case 2: return &g.tilt_offset_deg;
+    case 3: return &g.collimation_deg;
+    case 4: return &g.trunnion_deg;
+    default: return &g.camera_roll_deg;
+  }
+}
+
 }  // namespace
+
+json ToJson(const HeadRecord& h) {
+  json j = json::object();
+  json sd = json::object();
+  json unpinned = json::object();
+  for (int i = 0; i < calib::kNumHeadTerms; ++i) {
+    const char* name = calib::kHeadTermNames[i];
+    if (h.Pinned(i)) {
+      j[name] = HeadTerm(h.geometry, i);
+      sd[name] = *h.uncertainty[i].stddev;
+    } else {
+      j[name] = nullptr;
+      sd[name] = nullptr;
+      unpinned[name] = h.uncertainty[i].reason.empty() ? "not estimated" : h.uncertainty[i].reason;
+    }
+  }
+  j["stddev"] = sd;
+  if (!unpinned.empty()) j["unpinned"] = unpinned;
+  return j;
+}
+
+std::expected<HeadRecord, std::string> HeadRecordFromJson(const json& j) {
+  if (!j.is_object()) return std::unexpected(std::string("calibration.head: expected an object"));
+  HeadRecord h;
+  auto sd = j.find("stddev");
+  if (sd == j.end() || !sd->is_object()) return std::unexpected(std::string("calibration.head.stddev: expected an object"));
+  auto unpinned = j.find("unpinned");
+  for (int i = 0; i < calib::kNumHeadTerms; ++i) {
+    const char* name = calib::kHeadTermNames[i];
+    auto v = j.find(name);
+    auto s = sd->find(name);
+    if (v == j.end() || s == sd->end()) return std::unexpected(std::string("calibration.head.") + name + ": missing");
+    if (v->is_null()) {
+      if (!s->is_null()) return std::unexpected(std::string("calibration.head.stddev.") + name + ": must be null with its term");
+      h.uncertainty[i].reason = "not estimated";
+      if (unpinned != j.end() && unpinned->is_object())
+        if (auto r = unpinned->find(name); r != unpinned->end() && r->is_string()) h.uncertainty[i].reason = r->get<std::string>();
+      continue;  // the ideal value stands in
+    }
+    if (!v->is_number() || !std::isfinite(v->get<double>()))
+      return std::unexpected(std::string("calibration.head.") + name + ": expected a number or null");
+    if (!s->is_number() || !std::isfinite(s->get<double>()) || s->get<double>() < 0)
+      return std::unexpected(std::string("calibration.head.stddev.") + name + ": expected a non-negative number");
+    *HeadTermPtr(h.geometry, i) = v->get<double>();
+    h.uncertainty[i].stddev = s->get<double>();
+  }
+  if (!(h.geometry.pan_scale > 0) || !(h.geometry.tilt_scale > 0))
+    return std::unexpected(std::string("calibration.head: scales must be positive"));
+  return h;
+}
 
 json ToJson(const ZoomCalibration& z) {
   json coeffs = json::array();
@@ -58,12 +130,14 @@ json ToJson(const ZoomCalibration& z) {
 json ToJson(const CalibrationRecord& r) {
   json zooms = json::array();
   for (const ZoomCalibration& z : r.zooms) zooms.push_back(ToJson(z));
-  return {{"schema_version", kCalibrationSchemaVersion},
-          {"sequence", r.sequence},
-          {"job", r.job},
-          {"committed_at", r.committed_at},
-          {"image_size", {r.image_size.width, r.image_size.height}},
-          {"zooms", zooms}};
+  json j{{"schema_version", kCalibrationSchemaVersion},
+         {"sequence", r.sequence},
+         {"job", r.job},
+         {"committed_at", r.committed_at},
+         {"image_size", {r.image_size.width, r.image_size.height}},
+         {"zooms", zooms}};
+  if (r.head) j["head"] = ToJson(*r.head);
+  return j;
 }
 
 std::expected<CalibrationRecord, std::string> CalibrationRecordFromJson(const json& j) {
@@ -118,6 +192,12 @@ std::expected<CalibrationRecord, std::string> CalibrationRecordFromJson(const js
     if (*model == calib::DistortionModel::kPiecewise && !ReadNumber(*d, "r2", &c.distortion.r2, &err, where + ".distortion"))
       return std::unexpected(err);
     r.zooms.push_back(c);
+  }
+  // Added after schema 1's first records: absent in older files, which stay valid.
+  if (auto h = j.find("head"); h != j.end() && !h->is_null()) {
+    auto head = HeadRecordFromJson(*h);
+    if (!head) return std::unexpected(head.error());
+    r.head = *head;
   }
   return r;
 }

@@ -14,6 +14,7 @@
 
 #include "calib/core/camera_model.h"
 #include "calib/core/distortion.h"
+#include "calib/head/head_model.h"
 
 namespace ptzcal::daemon {
 
@@ -27,8 +28,19 @@ struct ZoomCalibration {
   calib::Intrinsics stddev;  // per-parameter standard deviations, 0 where fixed
   double rms_px = 0.0;
   int frames = 0;
-  double pan_scale = 1.0;  // the head's encoder scale, as estimated from the angle priors
+  // The head's encoder scales (true = scale x reported, docs/bundle.md); when the record has a
+  // head, equal to the head's.
+  double pan_scale = 1.0;
   double tilt_scale = 1.0;
+};
+
+// The head's own geometry (calib/head/head_model.h, docs/head.md), estimated jointly over a job's
+// zoom settings. A term the job's poses could not pin has no value: its JSON value and stddev are
+// null and "unpinned" says why; for pointing it is taken at its ideal value (1 or 0).
+struct HeadRecord {
+  calib::HeadGeometry geometry;
+  calib::HeadUncertainty uncertainty;  // per term, in kHeadTermNames order
+  bool Pinned(int term) const { return uncertainty[term].stddev.has_value(); }
 };
 
 struct CalibrationRecord {
@@ -37,7 +49,11 @@ struct CalibrationRecord {
   std::string committed_at;   // UTC, ISO 8601
   calib::ImageSize image_size;
   std::vector<ZoomCalibration> zooms;  // sorted by zoom_raw
+  std::optional<HeadRecord> head;      // from the latest job whose frames carried reported angles
 };
+
+nlohmann::json ToJson(const HeadRecord& h);
+std::expected<HeadRecord, std::string> HeadRecordFromJson(const nlohmann::json& j);
 
 nlohmann::json ToJson(const ZoomCalibration& z);
 nlohmann::json ToJson(const CalibrationRecord& r);

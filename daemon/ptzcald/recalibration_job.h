@@ -73,6 +73,7 @@ struct JobOutcome {
   enum class State { kDone, kFailed, kCancelled } state = State::kFailed;
   std::string error;
   std::vector<ZoomCalibration> zooms;  // on kDone
+  std::optional<HeadRecord> head;      // on kDone, when the frames carried reported angles
   calib::ImageSize image_size;
 };
 
