@@ -1,9 +1,9 @@
 # ptzcald: the event loop, the device thread, recalibration jobs, the state store.
 ptzcal_add_library(ptzcal_daemon_server
   SRCS server.cpp device_worker.cpp recalibration_job.cpp calibration_store.cpp hardware.cpp
-       frame_solver.cpp drift_monitor.cpp head_motion.cpp zoom_bootstrap.cpp
+       frame_solver.cpp drift_monitor.cpp head_motion.cpp zoom_bootstrap.cpp pointing.cpp
   DEPS ptzcal_daemon_core ptzcal_driver_common ptzcal_drivers_mock ptzcal_calib_zoom ptzcal_calib_io
-       ptzcal_calib_vision ptzcal_calib_imagecal ptzcal_calib_pantilt ptzcal_drivers_v4l2 ptzcal_drivers_sim ptzcal_drivers_serial
+       ptzcal_calib_vision ptzcal_calib_imagecal ptzcal_calib_pantilt ptzcal_calib_head ptzcal_drivers_v4l2 ptzcal_drivers_sim ptzcal_drivers_serial
        PkgConfig::SYSTEMD opencv_core)
 # The driver makers are an object library (their registration objects must be linked whole).
 ptzcal_add_executable(ptzcald

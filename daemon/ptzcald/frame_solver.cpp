@@ -12,12 +12,16 @@ SolveFn MakeFrameSolver() {
     std::vector<calib::ImageFrame> frames;
     for (size_t i = 0; i < input.frames.size(); ++i) {
       const CalibrationFrame& f = input.frames[i];
-      frames.push_back({"pose" + std::to_string(i), f.grey, f.pan_deg, f.tilt_deg, 0});
+      if (input.head)  // true = scale x reported + offset (docs/bundle.md)
+        frames.push_back({"pose" + std::to_string(i), f.grey, input.head->pan_scale * f.pan_deg,
+                          input.head->tilt_scale * f.tilt_deg + input.head->tilt_offset_deg, 0});
+      else
+        frames.push_back({"pose" + std::to_string(i), f.grey, f.pan_deg, f.tilt_deg, 0});
     }
     calib::ImageSelfCalOptions o;
     o.distortion = *calib::ParseDistortionModel(plan.distortion);
     o.prior_sigma_deg = plan.prior_sigma_deg;
-    o.estimate_encoder_scale = true;
+    o.estimate_encoder_scale = !input.head;
     o.cancelled = [&cancel] { return cancel.load(); };
     o.progress = progress;
     auto r = calib::SelfCalibrateFromImages(frames, o);
@@ -40,8 +44,8 @@ SolveFn MakeFrameSolver() {
     }
     z.rms_px = b.rms_px;
     z.frames = static_cast<int>(r->bundle_frames.size());
-    z.pan_scale = b.encoder.pan_scale;
-    z.tilt_scale = b.encoder.tilt_scale;
+    z.pan_scale = input.head ? input.head->pan_scale : b.encoder.pan_scale;
+    z.tilt_scale = input.head ? input.head->tilt_scale : b.encoder.tilt_scale;
     if (b.priors_outvoted) {
       // The images win over the head's angles; the result stands, but say so in the log (the
       // caller validates the residual and the standard deviations).

@@ -1,8 +1,12 @@
 #include "daemon/ptzcald/hardware.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <map>
+
+#include "calib/io/atomic_file.h"
 
 #include "drivers/common/soft_limits.h"
 #include "drivers/sim/sim_pelco_d.h"
@@ -51,6 +55,39 @@ std::expected<std::unique_ptr<drivers::PtzDriver>, std::string> MakeRealDriver(
   if (!d) return std::unexpected("ptz: " + d.error().ToString());
   return std::move(*d);
 }
+
+// For the integration tests only (PTZCAL_MOCK_TRUTH_FILE): each time the daemon reads the mock
+// head's position, the head's true pose (the output side of its axes) is written to that file, so
+// that a test can check where the camera really points against the mock's hidden camera, never
+// against the daemon's own model. The daemon itself never reads it.
+class TruthRecordingPtz final : public drivers::PtzDriver {
+ public:
+  TruthRecordingPtz(std::unique_ptr<drivers::MockPtz> mock, std::string path) : mock_(std::move(mock)), path_(std::move(path)) {}
+  drivers::MockPtz* mock() { return mock_.get(); }
+  std::string Name() const override { return mock_->Name(); }
+  drivers::Result<void> Open() override { return mock_->Open(); }
+  void Close() override { mock_->Close(); }
+  bool IsOpen() const override { return mock_->IsOpen(); }
+  drivers::PtzCapabilities Capabilities() const override { return mock_->Capabilities(); }
+  drivers::Result<void> MoveAbsolute(const drivers::AbsoluteMove& m) override { return mock_->MoveAbsolute(m); }
+  drivers::Result<void> MoveRelative(const drivers::RelativeMove& m) override { return mock_->MoveRelative(m); }
+  drivers::Result<void> MoveContinuous(const drivers::ContinuousMove& m) override { return mock_->MoveContinuous(m); }
+  drivers::Result<void> Stop() override { return mock_->Stop(); }
+  drivers::Result<void> Home() override { return mock_->Home(); }
+  drivers::Result<void> WaitIdle(int timeout_ms) override { return mock_->WaitIdle(timeout_ms); }
+  drivers::Result<drivers::PtzPosition> Position() override {
+    auto p = mock_->Position();
+    const drivers::MockPose t = mock_->TruePose();
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "{\"pan_deg\": %.12g, \"tilt_deg\": %.12g, \"zoom\": %.12g}\n", t.pan_deg, t.tilt_deg, t.zoom);
+    (void)calib::io::WriteFileAtomic(path_, buf);
+    return p;
+  }
+
+ private:
+  std::unique_ptr<drivers::MockPtz> mock_;
+  std::string path_;
+};
 
 }  // namespace
 
@@ -111,7 +148,10 @@ std::expected<Hardware, std::string> MakeHardware(const Config& config, drivers:
     hw.mock_head = o;
     auto m = std::make_unique<drivers::MockPtz>(o, clock);
     mock = m.get();
-    ptz = std::move(m);
+    if (const char* truth = std::getenv("PTZCAL_MOCK_TRUTH_FILE"); truth && *truth)
+      ptz = std::make_unique<TruthRecordingPtz>(std::move(m), truth);
+    else
+      ptz = std::move(m);
   } else {
     std::map<std::string, std::string> options = config.ptz.options;
     if (auto sim = options.find("simulate"); sim != options.end()) {

@@ -234,6 +234,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     double zoom = 0.0;
   };
   std::optional<Chain> chain;
+  std::optional<calib::HeadGeometry> job_head;
 
   for (int zi = 0; zi < nz; ++zi) {
     const double zoom = zooms[zi];
@@ -247,6 +248,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     ZoomSolveInput input;
     input.zoom = zoom;
     input.zoom_raw = zoom_raw;
+    input.head = job_head;
     if (request.previous)
       for (const ZoomCalibration& z : request.previous->zooms)
         if (std::abs(z.zoom_raw - zoom_raw) < 0.5) input.previous = z;
@@ -438,6 +440,12 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     }
     out.zooms.push_back(z);
     out.image_size = input.image_size;
+    if (!job_head) {
+      // The widest setting of the job pins the encoder; narrower ones use it.
+      job_head = calib::HeadGeometry{};
+      job_head->pan_scale = z.pan_scale;
+      job_head->tilt_scale = z.tilt_scale;
+    }
 
     // 4. The next setting zooms from here: back to the ring's first pose (approached from below,
     // so the head points where it did when that frame was grabbed).

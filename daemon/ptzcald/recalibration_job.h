@@ -40,6 +40,10 @@ struct ZoomSolveInput {
   calib::ImageSize image_size;
   std::vector<CalibrationFrame> frames;  // frames[0] is the reference
   std::optional<ZoomCalibration> previous;
+  // The head as a wider setting of the same job measured it. At narrow fields the encoder scale
+  // and the focal length are confounded (image shift = focal x angle); with the head known, the
+  // reported angles are corrected through it and its terms held, so the shift pins the focal.
+  std::optional<calib::HeadGeometry> head;
 };
 
 // Progress inside a solve: stage name, step, total.

@@ -32,3 +32,19 @@ ptzcal_add_test(daemon_fault_test
   LABELS fault
   TIMEOUT 1800)
 add_dependencies(daemon_fault_test ptzcald)
+
+# Lenses unlike the mock's default (a 30x zoom, 15 and 90 deg wide ends), the head's own geometry
+# and pointing, through the real ptzcald: minutes each, so label slow (run by .ci/run).
+ptzcal_add_test(daemon_lens_test
+  SRCS daemon_lens_test.cpp
+  DEPS ptzcal_daemon_fixture ptzcal_daemon_server ptzcal_ptz_makers
+  LABELS slow
+  TIMEOUT 1800)
+add_dependencies(daemon_lens_test ptzcald)
+
+ptzcal_add_test(daemon_head_test
+  SRCS daemon_head_test.cpp
+  DEPS ptzcal_daemon_fixture ptzcal_daemon_server ptzcal_ptz_makers
+  LABELS slow
+  TIMEOUT 1800)
+add_dependencies(daemon_head_test ptzcald)
