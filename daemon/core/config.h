@@ -3,9 +3,11 @@
 // typo never silently leaves a limit at its default.
 #pragma once
 
+#include <array>
 #include <expected>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace ptzcal::daemon {
@@ -51,10 +53,21 @@ struct RecalibrationSection {
   int poses_per_zoom = 9;                  // the reference plus a ring around it
   double overlap = 0.4;                    // target overlap between the reference and a pose
   std::string distortion = "poly";         // none | poly | analytic | piecewise
-  double prior_sigma_deg = 0.5;            // the head's reported angles as soft priors
+  // The head's reported angles as soft priors with this sigma; 0 (default): one step of the
+  // head's encoder as it reports it (capabilities pan_step_deg / tilt_step_deg), or 0.5 deg when
+  // the head does not report its step.
+  double prior_sigma_deg = 0.0;
   double max_rms_px = 1.5;                 // validation before a result is committed
   double max_focal_change = 0.25;          // relative change from the previous calibration
   int settle_timeout_ms = 15000;           // wait-for-idle bound per move
+  // A frame is grabbed, and a position used, only once the reported position has held still for
+  // this long (job poses, `move` and `center` with wait): encoders that lag the motion, and
+  // mechanics that ring after the motor stops, settle within it.
+  int settle_interval_ms = 250;
+  // Every move ends with an increasing motion of at least this much on each axis it moves
+  // (pre-positioning below the target when needed, inside the soft limits), so that gear play is
+  // always taken up the same way.
+  double approach_deg = 0.5;
 };
 
 struct MonitorSection {
@@ -65,17 +78,28 @@ struct MonitorSection {
 };
 
 // The mock camera's hidden "true" camera (used when ptz.driver or frames.source is "mock").
+// Each key's meaning is in docs/config.md; the defaults are the ideal head with a 3x lens.
 struct MockSection {
   int width = 640;
   int height = 480;
   double focal_wide_px = 700.0;  // focal at zoom 0
   double focal_tele_px = 2100.0; // focal at zoom 1; geometric in between
+  // (zoom, focal_px), zoom from 0 to 1, focal monotone; overrides focal_wide_px/focal_tele_px.
+  std::vector<std::pair<double, double>> zoom_focal_table;
   double cx = 326.0;
   double cy = 236.0;
+  std::array<double, 2> principal_point_shift_px{0.0, 0.0};  // at zoom 1, linear in zoom
   std::string distortion = "poly";
   std::vector<double> distortion_coeffs{-0.12, 0.02};
+  std::vector<double> distortion_tele_coeffs;  // at zoom 1, linear in zoom; empty: constant
   double pan_encoder_scale = 1.0;   // reported = true * scale
-  double tilt_encoder_scale = 1.0;
+  double tilt_encoder_scale = 1.0;  // reported = true * scale + tilt_encoder_offset_deg
+  double tilt_encoder_offset_deg = 0.0;
+  double collimation_deg = 0.0;     // base_from_cam = R_y(pan) R_z(trunnion) R_x(tilt)
+  double trunnion_deg = 0.0;        //                 R_y(collimation) R_z(camera_roll)
+  double camera_roll_deg = 0.0;
+  double position_latency_ms = 0.0;
+  double backlash_deg = 0.0;
   double max_speed_dps = 120.0;
   double zoom_raw_max = 16384.0;
   double noise_sigma = 1.0;  // grey levels

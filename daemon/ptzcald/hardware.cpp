@@ -1,8 +1,12 @@
 #include "daemon/ptzcald/hardware.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <map>
+
+#include "calib/io/atomic_file.h"
 
 #include "drivers/common/soft_limits.h"
 #include "drivers/sim/sim_pelco_d.h"
@@ -52,6 +56,39 @@ std::expected<std::unique_ptr<drivers::PtzDriver>, std::string> MakeRealDriver(
   return std::move(*d);
 }
 
+// For the integration tests only (PTZCAL_MOCK_TRUTH_FILE): each time the daemon reads the mock
+// head's position, the head's true pose (the output side of its axes) is written to that file, so
+// that a test can check where the camera really points against the mock's hidden camera, never
+// against the daemon's own model. The daemon itself never reads it.
+class TruthRecordingPtz final : public drivers::PtzDriver {
+ public:
+  TruthRecordingPtz(std::unique_ptr<drivers::MockPtz> mock, std::string path) : mock_(std::move(mock)), path_(std::move(path)) {}
+  drivers::MockPtz* mock() { return mock_.get(); }
+  std::string Name() const override { return mock_->Name(); }
+  drivers::Result<void> Open() override { return mock_->Open(); }
+  void Close() override { mock_->Close(); }
+  bool IsOpen() const override { return mock_->IsOpen(); }
+  drivers::PtzCapabilities Capabilities() const override { return mock_->Capabilities(); }
+  drivers::Result<void> MoveAbsolute(const drivers::AbsoluteMove& m) override { return mock_->MoveAbsolute(m); }
+  drivers::Result<void> MoveRelative(const drivers::RelativeMove& m) override { return mock_->MoveRelative(m); }
+  drivers::Result<void> MoveContinuous(const drivers::ContinuousMove& m) override { return mock_->MoveContinuous(m); }
+  drivers::Result<void> Stop() override { return mock_->Stop(); }
+  drivers::Result<void> Home() override { return mock_->Home(); }
+  drivers::Result<void> WaitIdle(int timeout_ms) override { return mock_->WaitIdle(timeout_ms); }
+  drivers::Result<drivers::PtzPosition> Position() override {
+    auto p = mock_->Position();
+    const drivers::MockPose t = mock_->TruePose();
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "{\"pan_deg\": %.12g, \"tilt_deg\": %.12g, \"zoom\": %.12g}\n", t.pan_deg, t.tilt_deg, t.zoom);
+    (void)calib::io::WriteFileAtomic(path_, buf);
+    return p;
+  }
+
+ private:
+  std::unique_ptr<drivers::MockPtz> mock_;
+  std::string path_;
+};
+
 }  // namespace
 
 drivers::SyntheticCamera MockCameraFromConfig(const MockSection& m) {
@@ -59,11 +96,21 @@ drivers::SyntheticCamera MockCameraFromConfig(const MockSection& m) {
   c.image_size = {m.width, m.height};
   c.focal_wide_px = m.focal_wide_px;
   c.focal_tele_px = m.focal_tele_px;
+  c.zoom_focal_table = m.zoom_focal_table;
   c.cx = m.cx;
   c.cy = m.cy;
+  c.principal_point_shift_px = m.principal_point_shift_px;
   c.distortion.model = *calib::ParseDistortionModel(m.distortion);
   for (size_t i = 0; i < m.distortion_coeffs.size() && i < c.distortion.coeffs.size(); ++i)
     c.distortion.coeffs[i] = m.distortion_coeffs[i];
+  if (!m.distortion_tele_coeffs.empty()) {
+    std::array<double, calib::kMaxDistortionCoeffs> tele = c.distortion.coeffs;
+    for (size_t i = 0; i < m.distortion_tele_coeffs.size() && i < tele.size(); ++i) tele[i] = m.distortion_tele_coeffs[i];
+    c.distortion_tele_coeffs = tele;
+  }
+  c.collimation_deg = m.collimation_deg;
+  c.trunnion_deg = m.trunnion_deg;
+  c.camera_roll_deg = m.camera_roll_deg;
   c.noise_sigma = m.noise_sigma;
   c.scene_seed = m.seed;
   c.panorama_width = m.panorama_width;
@@ -95,10 +142,16 @@ std::expected<Hardware, std::string> MakeHardware(const Config& config, drivers:
     o.zoom_raw_max = config.mock.zoom_raw_max;
     o.pan_encoder_scale = config.mock.pan_encoder_scale;
     o.tilt_encoder_scale = config.mock.tilt_encoder_scale;
+    o.tilt_encoder_offset_deg = config.mock.tilt_encoder_offset_deg;
+    o.position_latency_ms = config.mock.position_latency_ms;
+    o.backlash_deg = config.mock.backlash_deg;
     hw.mock_head = o;
     auto m = std::make_unique<drivers::MockPtz>(o, clock);
     mock = m.get();
-    ptz = std::move(m);
+    if (const char* truth = std::getenv("PTZCAL_MOCK_TRUTH_FILE"); truth && *truth)
+      ptz = std::make_unique<TruthRecordingPtz>(std::move(m), truth);
+    else
+      ptz = std::move(m);
   } else {
     std::map<std::string, std::string> options = config.ptz.options;
     if (auto sim = options.find("simulate"); sim != options.end()) {

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "daemon/core/protocol.h"
+#include "ptzcal_version.h"
 
 namespace {
 
@@ -146,6 +147,7 @@ int ExitCodeFor(const json& error) {
 void PrintUsage() {
   std::fprintf(stderr,
                "usage: ptzctl [--socket PATH] [--json] [--timeout-ms N] COMMAND [ARGS]\n"
+               "       ptzctl --version\n"
                "commands:\n"
                "  status                          daemon, devices, job and calibration summary\n"
                "  position                        where the head is\n"
@@ -160,6 +162,7 @@ void PrintUsage() {
                "  subscribe EVENT...              print events (position progress calibration drift)\n"
                "  reload                          re-read the configuration\n"
                "  log-level LEVEL [--category C]  change a log level at run time\n"
+               "  metrics                         the daemon's metrics, Prometheus text format\n"
                "The socket defaults to $PTZCAL_SOCKET or /run/ptzcal/ptzcald.sock.\n");
 }
 
@@ -238,6 +241,10 @@ int main(int argc, char** argv) {
     } else if (args[i] == "--help") {
       PrintUsage();
       return kOk;
+    } else if (args[i] == "--version") {
+      std::printf("ptzctl %s (protocol %d.%d)\n", PTZCAL_VERSION_STRING, ptzcal::daemon::kProtoMajor,
+                  ptzcal::daemon::kProtoMinor);
+      return kOk;
     } else {
       std::fprintf(stderr, "ptzctl: unknown option %s\n", args[i].c_str());
       PrintUsage();
@@ -272,7 +279,7 @@ int main(int argc, char** argv) {
     return true;
   };
 
-  if (cmd == "status" || cmd == "position" || cmd == "stop" || cmd == "reload") {
+  if (cmd == "status" || cmd == "position" || cmd == "stop" || cmd == "reload" || cmd == "metrics") {
     if (!rest.empty()) {
       std::fprintf(stderr, "ptzctl %s: takes no arguments\n", cmd.c_str());
       return kUsage;
@@ -459,6 +466,12 @@ int main(int argc, char** argv) {
       if (cmd == "subscribe") {
         job_id = -2;
         continue;
+      }
+      // The Prometheus text as it is, for a pipe into promtool or a file (docs/telemetry.md).
+      if (cmd == "metrics" && !opt.json_out && msg->contains("content") && (*msg)["content"].is_string()) {
+        const std::string content = (*msg)["content"].get<std::string>();
+        std::fwrite(content.data(), 1, content.size(), stdout);
+        return kOk;
       }
       if (cmd == "export" && msg->contains("content")) {
         const std::string content = (*msg)["content"].get<std::string>();
