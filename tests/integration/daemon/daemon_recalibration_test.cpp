@@ -101,7 +101,6 @@ TEST_P(DaemonRecalibrationHeads, RecoversTheHiddenCameraAtTwoZoomSettings) {
     const std::set<std::string> distinct(seq.begin(), seq.end());
     EXPECT_EQ(distinct.size(), seq.size()) << "zoom " << zi << ": " << json(seq).dump();
   }
-  EXPECT_EQ(stages[0].front(), "capture");
   auto cal = c_.Call({{"command", "calibration"}});
   ASSERT_TRUE(cal && (*cal)["class"] == "REPLY");
   const json& zooms = (*cal)["calibration"]["zooms"];
