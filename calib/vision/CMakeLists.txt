@@ -3,6 +3,7 @@
 set(PTZCAL_VISION_SRCS
   undistort.cpp
   frame_renderer.cpp
+  procedural_sky.cpp
   features.cpp
   homography_fit.cpp
   robust_homography.cpp

@@ -155,7 +155,18 @@ bool IsOrthonormal(const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
          std::abs(u.dot(v)) < 1e-9;
 }
 
+// The procedural sky at one sample point. Its texels are made on demand, so the level is chosen
+// from the pixel's footprint rather than the sample's, with texels of 0.7 to 1.4 pixels on the
+// finer of the two levels blended: about one texel per pixel, not four per pixel as for
+// supersample 2, keeps the cost of a new view low, while the s x s samples of a pixel still
+// spread over it.
+float SampleSky(ProceduralSky::Sampler& sampler, double x, double y, double sample_footprint, int supersample) {
+  return sampler.Sample(x, y, sample_footprint * supersample * std::numbers::sqrt2);
+}
+
 }  // namespace
+
+size_t FrameRenderer::SkyCacheBytes() const { return sky_ ? sky_->CachedBytes() : 0; }
 
 Eigen::Matrix3d InfiniteHomography(const FrameGroundTruth& a, const FrameGroundTruth& b) {
   return b.intrinsics.K() * b.ref_from_cam.transpose() * a.ref_from_cam * a.intrinsics.K().inverse();
@@ -263,9 +274,13 @@ Result<FrameRenderer> FrameRenderer::Create(const SceneOptions& options) {
   } else {
     if (options.panorama_width < 256 || options.panorama_width > 16384 || options.panorama_width % 64 != 0)
       return MakeError(Errc::kInvalidArgument, "panorama_width must be a multiple of 64 in [256, 16384]");
-    r.panorama_ = BuildPyramid(
-        MakeProceduralTexture(options.panorama_width, options.panorama_width / 2, options.seed, true),
-        true);
+    r.nominal_panorama_width_ = options.panorama_width;
+    if (options.stored_procedural_panorama) {
+      r.panorama_ = BuildPyramid(
+          MakeProceduralTexture(options.panorama_width, options.panorama_width / 2, options.seed, true), true);
+    } else {
+      r.sky_ = std::make_shared<const ProceduralSky>(options.seed, options.sky_cache_bytes);
+    }
   }
   for (size_t i = 0; i < options.planes.size(); ++i) {
     const TexturedPlane& p = options.planes[i];
@@ -299,7 +314,7 @@ Result<FrameRenderer> FrameRenderer::Create(const SceneOptions& options) {
     if (m.texture.empty()) {
       // As many texels across as the panorama has over the same angle, so that a mover carries
       // as much detail per pixel as the background it hides (no more features, no fewer).
-      const double texels_per_rad = r.panorama_.levels[0].cols / (2.0 * kPi);
+      const double texels_per_rad = r.PanoramaWidth() / (2.0 * kPi);
       const int side = std::clamp(static_cast<int>(std::lround(2.0 * std::sin(m.radius_rad) * texels_per_rad)), 32, 4096);
       tex = MakeProceduralTexture(side, side, MixSeed(m.texture_seed, 1000 + i), false);
     } else {
@@ -359,8 +374,10 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
 
   const int sw = size.width * s;
   const int sh = size.height * s;
-  const double pano_w = panorama_.levels[0].cols;
-  const double pano_h = panorama_.levels[0].rows;
+  const double pano_w = sky_ ? ProceduralSky::FinestWidth() : panorama_.levels[0].cols;
+  const double pano_h = sky_ ? 0.5 * ProceduralSky::FinestWidth() : panorama_.levels[0].rows;
+  std::optional<ProceduralSky::Sampler> sky_sampler;
+  if (sky_) sky_sampler.emplace(*sky_);
 
   // Rays of one row of sample points, one more than the row, for footprints.
   auto compute_row = [&](int j, std::vector<Eigen::Vector3d>* rays) -> Result<void> {
@@ -445,7 +462,8 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
       }
       const double fp = Footprint(pano_x_a[ii], pano_y_a[ii], pano_x_a[ii + 1], pano_y_a[ii + 1],
                                   pano_x_b[ii], pano_y_b[ii], pano_w);
-      out[i] = SampleFootprint(panorama_, pano_x_a[ii], pano_y_a[ii], fp);
+      out[i] = sky_sampler ? SampleSky(*sky_sampler, pano_x_a[ii], pano_y_a[ii], fp, s)
+                           : SampleFootprint(panorama_, pano_x_a[ii], pano_y_a[ii], fp);
       kind_row[i] = 0;
     }
     std::swap(row_a, row_b);

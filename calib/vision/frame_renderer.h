@@ -3,8 +3,8 @@
 // about its centre, scene at infinity), made into images so that the whole front end (features,
 // robust homographies, lines) and the solvers behind it can be checked end to end.
 //
-// The scene is an equirectangular panorama at infinity around the camera (a procedural texture
-// with features at many scales, or any grey image given), optional textured planes at finite
+// The scene is an equirectangular panorama at infinity around the camera (by default the
+// procedural sky of procedural_sky.h, with detail down to any footprint; or any grey image given), optional textured planes at finite
 // depth (parallax when the camera centre is offset from the rotation axes) and optional moving
 // textured discs at infinity whose position depends on the frame index (outliers for the robust
 // estimators).
@@ -24,12 +24,14 @@
 #include <opencv2/core/mat.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "calib/core/camera_model.h"
 #include "calib/core/distortion.h"
 #include "calib/core/error.h"
 #include "calib/core/rotation.h"
+#include "calib/vision/procedural_sky.h"
 
 namespace ptzcal::calib::vision {
 
@@ -63,11 +65,18 @@ struct MovingObject {
 struct SceneOptions {
   // The panorama: either an equirectangular image (CV_8UC1 or CV_8UC3, converted to grey; any
   // size, its width spanning 360 degrees of longitude and its height 180 of latitude) or, when
-  // empty, a procedural texture of panorama_width x panorama_width / 2 texels drawn from `seed`
-  // (panorama_width a multiple of 64 in [256, 16384]).
+  // empty, the procedural sky drawn from `seed` (procedural_sky.h): detail down to the footprint
+  // of any focal length, nothing stored up front, tiles made on first use in a cache of at most
+  // sky_cache_bytes.
   cv::Mat panorama;
+  // A multiple of 64 in [256, 16384]: the texel density (panorama_width texels around) that
+  // procedural movers copy, and with stored_procedural_panorama the stored texture's width.
   int panorama_width = 4096;
   uint64_t seed = 1;
+  size_t sky_cache_bytes = size_t{16} << 20;
+  // The former default: a stored procedural texture of panorama_width x panorama_width / 2 texels
+  // (detail ends at its texel; about 40 MB with its pyramid at the default width).
+  bool stored_procedural_panorama = false;
   std::vector<TexturedPlane> planes;
   std::vector<MovingObject> movers;
 };
@@ -130,7 +139,10 @@ class FrameRenderer {
   // folds over within the image), and whatever RadialUndistorter reports.
   Result<RenderedFrame> Render(const FrameSpec& spec) const;
 
-  int PanoramaWidth() const { return panorama_.levels.empty() ? 0 : panorama_.levels[0].cols; }
+  // Texels around of the stored panorama, or the nominal panorama_width of the procedural sky.
+  int PanoramaWidth() const { return panorama_.levels.empty() ? nominal_panorama_width_ : panorama_.levels[0].cols; }
+  // Bytes the procedural sky holds in its tile cache now (0 for a stored panorama).
+  size_t SkyCacheBytes() const;
 
   struct Pyramid {
     std::vector<cv::Mat> levels;  // CV_32FC1, level l is level 0 reduced 2^l times
@@ -150,7 +162,9 @@ class FrameRenderer {
 
  private:
   FrameRenderer() = default;
-  Pyramid panorama_;
+  Pyramid panorama_;                          // empty with the procedural sky
+  std::shared_ptr<const ProceduralSky> sky_;  // shared by copies; thread-safe
+  int nominal_panorama_width_ = 0;
   std::vector<PlaneData> planes_;
   std::vector<MoverData> movers_;
 };

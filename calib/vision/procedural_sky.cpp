@@ -1,0 +1,273 @@
+#include "calib/vision/procedural_sky.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace ptzcal::calib::vision {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr int kNumOctaves = 15;
+constexpr double kCoarsestCellRad = 0.6;   // octave 0's lattice cell, about 34 deg
+constexpr double kShapeContrast = 55.0;    // a shape adds U(-55, 55) grey levels
+constexpr double kNoiseAmplitude = 9.0;    // value noise per octave, grey levels (peak)
+// An octave is drawn in full from 4 texels per cell, faded out to nothing at 2 (where its shapes,
+// 0.15 .. 0.45 cells in radius, approach the texel and its noise the Nyquist limit).
+constexpr double kFullTexelsPerCell = 4.0;
+constexpr double kNoTexelsPerCell = 2.0;
+
+uint64_t Mix64(uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+uint64_t HashCell(uint64_t key, int64_t ix, int64_t iy, int64_t iz) {
+  return Mix64(key ^ (static_cast<uint64_t>(ix) * 0x9E3779B97F4A7C15ULL) ^
+               (static_cast<uint64_t>(iy) * 0xC2B2AE3D27D4EB4FULL) ^ (static_cast<uint64_t>(iz) * 0x165667B19E3779F9ULL));
+}
+
+// Uniform in [0, 1) from 53 bits.
+double Unit(uint64_t h) { return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0); }
+
+double SmoothStep(double t) { return t * t * (3.0 - 2.0 * t); }
+
+// The shape of one lattice cell, from the cell's hash: a ball or a box turned about one lattice
+// axis, wholly inside the cell (so no neighbour needs looking at), and the grey it adds. Also the
+// cell's eight value-noise corners. Made once per cell and reused while the texels stay in it.
+struct CellShape {
+  bool ball = true;
+  double cx = 0, cy = 0, cz = 0;  // centre, cell units from the cell's corner
+  double r = 0;                   // ball radius
+  double ex = 0, ey = 0, ez = 0;  // box half extents
+  int axis = 0;
+  double c = 1, s = 0;            // box rotation about `axis`
+  double contrast = 0;            // grey levels added inside
+  double corner[8] = {};          // value noise at the cell's corners, in [0, 1)
+};
+
+void MakeCellShape(uint64_t key, int64_t ix, int64_t iy, int64_t iz, CellShape* cs) {
+  const uint64_t h = HashCell(key, ix, iy, iz);
+  const uint64_t h1 = Mix64(h + 1), h2 = Mix64(h + 2), h3 = Mix64(h + 3), h4 = Mix64(h + 4);
+  cs->contrast = kShapeContrast * (2.0 * Unit(Mix64(h + 9)) - 1.0);
+  cs->ball = (h & 1) == 0;
+  if (cs->ball) {
+    cs->r = 0.15 + 0.30 * Unit(h1);
+    cs->cx = cs->r + (1.0 - 2.0 * cs->r) * Unit(h2);
+    cs->cy = cs->r + (1.0 - 2.0 * cs->r) * Unit(h3);
+    cs->cz = cs->r + (1.0 - 2.0 * cs->r) * Unit(h4);
+  } else {
+    // Half extents in [0.08, 0.3], centred so that the circumscribed ball stays in the cell.
+    cs->ex = 0.08 + 0.22 * Unit(h1);
+    cs->ey = 0.08 + 0.22 * Unit(h2);
+    cs->ez = 0.08 + 0.22 * Unit(h3);
+    const double m = std::min(std::sqrt(cs->ex * cs->ex + cs->ey * cs->ey + cs->ez * cs->ez), 0.5);
+    cs->cx = m + (1.0 - 2.0 * m) * Unit(h4);
+    cs->cy = m + (1.0 - 2.0 * m) * Unit(Mix64(h + 5));
+    cs->cz = m + (1.0 - 2.0 * m) * Unit(Mix64(h + 6));
+    const double a = Unit(Mix64(h + 7)) * kPi;
+    cs->c = std::cos(a);
+    cs->s = std::sin(a);
+    cs->axis = static_cast<int>(Mix64(h + 8) % 3);
+  }
+  for (int c = 0; c < 8; ++c)
+    cs->corner[c] = Unit(HashCell(key ^ 0xA5A5A5A5ULL, ix + (c & 1), iy + ((c >> 1) & 1), iz + (c >> 2)));
+}
+
+// Signed distance (cell units) from p (relative to the cell's corner) to the cell's shape.
+double ShapeDistance(const CellShape& cs, double px, double py, double pz) {
+  double x = px - cs.cx, y = py - cs.cy, z = pz - cs.cz;
+  if (cs.ball) return std::sqrt(x * x + y * y + z * z) - cs.r;
+  switch (cs.axis) {
+    case 0: { const double t = cs.c * y - cs.s * z; z = cs.s * y + cs.c * z; y = t; break; }
+    case 1: { const double t = cs.c * x + cs.s * z; z = -cs.s * x + cs.c * z; x = t; break; }
+    default: { const double t = cs.c * x - cs.s * y; y = cs.s * x + cs.c * y; x = t; break; }
+  }
+  const double qx = std::abs(x) - cs.ex, qy = std::abs(y) - cs.ey, qz = std::abs(z) - cs.ez;
+  const double ox = std::max(qx, 0.0), oy = std::max(qy, 0.0), oz = std::max(qz, 0.0);
+  return std::sqrt(ox * ox + oy * oy + oz * oz) + std::min(std::max(qx, std::max(qy, qz)), 0.0);
+}
+
+}  // namespace
+
+ProceduralSky::ProceduralSky(uint64_t seed, size_t cache_bytes) : seed_(seed), cache_bytes_(cache_bytes) {
+  for (int k = 0; k < kNumOctaves; ++k) {
+    Octave o;
+    o.key = Mix64(seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(k) + 0x51CE);
+    o.inv_cell = std::ldexp(1.0 / kCoarsestCellRad, k);
+    // A uniformly random rotation (a normalised Gaussian quaternion) and shift per octave, so that
+    // no two lattices share planes.
+    double q[4];
+    for (int i = 0; i < 4; ++i) {
+      const double u1 = std::max(Unit(Mix64(o.key + 10 + 2 * i)), 1e-300), u2 = Unit(Mix64(o.key + 11 + 2 * i));
+      q[i] = std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+    }
+    const double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    const double w = q[0] / n, x = q[1] / n, y = q[2] / n, z = q[3] / n;
+    const double r[9] = {1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
+                         2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                         2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
+    std::copy(r, r + 9, o.rot);
+    for (int i = 0; i < 3; ++i) o.shift[i] = 1000.0 * Unit(Mix64(o.key + 20 + i));
+    octaves_.push_back(o);
+  }
+}
+
+// Evaluates the content texel after texel, remembering each octave's last cell: neighbouring
+// texels mostly share the cells of all but the finest octaves.
+class ProceduralSky::Evaluator {
+ public:
+  explicit Evaluator(const ProceduralSky& sky) : sky_(sky) {}
+
+  float operator()(double dx, double dy, double dz, double texel_rad) {
+    double v = 128.0;
+    for (size_t k = 0; k < sky_.octaves_.size(); ++k) {
+      const Octave& o = sky_.octaves_[k];
+      const double texels_per_cell = 1.0 / (o.inv_cell * texel_rad);
+      if (texels_per_cell <= kNoTexelsPerCell) break;  // this and every finer octave average out
+      const double weight =
+          std::min(1.0, (texels_per_cell - kNoTexelsPerCell) / (kFullTexelsPerCell - kNoTexelsPerCell));
+      const double* r = o.rot;
+      const double px = (r[0] * dx + r[1] * dy + r[2] * dz) * o.inv_cell + o.shift[0];
+      const double py = (r[3] * dx + r[4] * dy + r[5] * dz) * o.inv_cell + o.shift[1];
+      const double pz = (r[6] * dx + r[7] * dy + r[8] * dz) * o.inv_cell + o.shift[2];
+      const double fx = std::floor(px), fy = std::floor(py), fz = std::floor(pz);
+      const auto ix = static_cast<int64_t>(fx), iy = static_cast<int64_t>(fy), iz = static_cast<int64_t>(fz);
+      Memo& m = memo_[k];
+      if (!m.valid || m.ix != ix || m.iy != iy || m.iz != iz) {
+        MakeCellShape(o.key, ix, iy, iz, &m.shape);
+        m.valid = true;
+        m.ix = ix;
+        m.iy = iy;
+        m.iz = iz;
+      }
+      const CellShape& cs = m.shape;
+      const double ux = px - fx, uy = py - fy, uz = pz - fz;
+      // The shape, its edge smoothed over one texel (a box filter of the texel's width).
+      const double alpha = std::clamp(0.5 - ShapeDistance(cs, ux, uy, uz) * texels_per_cell, 0.0, 1.0);
+      // Value noise from the cell's corners.
+      const double sx = SmoothStep(ux), sy = SmoothStep(uy), sz = SmoothStep(uz);
+      const double* c = cs.corner;
+      const double x00 = c[0] + sx * (c[1] - c[0]), x10 = c[2] + sx * (c[3] - c[2]);
+      const double x01 = c[4] + sx * (c[5] - c[4]), x11 = c[6] + sx * (c[7] - c[6]);
+      const double y0 = x00 + sy * (x10 - x00), y1 = x01 + sy * (x11 - x01);
+      v += weight * (alpha * cs.contrast + kNoiseAmplitude * (2.0 * (y0 + sz * (y1 - y0)) - 1.0));
+    }
+    return static_cast<float>(std::clamp(v, 0.0, 255.0));
+  }
+
+ private:
+  struct Memo {
+    bool valid = false;
+    int64_t ix = 0, iy = 0, iz = 0;
+    CellShape shape;
+  };
+  const ProceduralSky& sky_;
+  Memo memo_[kNumOctaves];
+};
+
+float ProceduralSky::Evaluate(double dx, double dy, double dz, double texel_rad) const {
+  Evaluator e(*this);
+  return e(dx, dy, dz, texel_rad);
+}
+
+std::shared_ptr<const ProceduralSky::Tile> ProceduralSky::MakeTile(int level, int tx, int ty) const {
+  auto tile = std::make_shared<Tile>(static_cast<size_t>(kStride * kStride));
+  Evaluator evaluate(*this);
+  const int width = kCoarsestWidth << level;
+  const int height = width / 2;
+  const double texel_rad = 2.0 * kPi / width;
+  for (int j = -1; j <= kTileSize; ++j) {
+    const int gj = std::clamp(ty * kTileSize + j, 0, height - 1);
+    const double lat = (gj + 0.5) / height * kPi - 0.5 * kPi;
+    const double cl = std::cos(lat), sl = std::sin(lat);
+    float* row = tile->data() + static_cast<size_t>((j + 1) * kStride);
+    for (int i = -1; i <= kTileSize; ++i) {
+      const int gi = ((tx * kTileSize + i) % width + width) % width;
+      const double lon = (gi + 0.5) / width * 2.0 * kPi - kPi;
+      row[i + 1] = evaluate(cl * std::sin(lon), sl, cl * std::cos(lon), texel_rad);
+    }
+  }
+  return tile;
+}
+
+std::shared_ptr<const ProceduralSky::Tile> ProceduralSky::GetTile(int level, int tx, int ty) const {
+  const Key key = TileKey(level, tx, ty);
+  {
+    std::lock_guard lock(mutex_);
+    auto it = cache_.find(key);
+    if (it != cache_.end()) {
+      lru_.splice(lru_.begin(), lru_, it->second.lru);
+      return it->second.tile;
+    }
+  }
+  // Made outside the lock: two threads may make the same tile, and the second one is dropped.
+  std::shared_ptr<const Tile> tile = MakeTile(level, tx, ty);
+  const size_t bytes = tile->size() * sizeof(float);
+  std::lock_guard lock(mutex_);
+  auto it = cache_.find(key);
+  if (it != cache_.end()) return it->second.tile;
+  while (!lru_.empty() && cached_bytes_ + bytes > cache_bytes_) {
+    cache_.erase(lru_.back());
+    lru_.pop_back();
+    cached_bytes_ -= bytes;
+  }
+  lru_.push_front(key);
+  cache_.emplace(key, Entry{tile, lru_.begin()});
+  cached_bytes_ += bytes;
+  return tile;
+}
+
+size_t ProceduralSky::CachedBytes() const {
+  std::lock_guard lock(mutex_);
+  return cached_bytes_;
+}
+
+float ProceduralSky::Sampler::SampleLevel(int level, double x, double y) {
+  const int width = kCoarsestWidth << level;
+  const int height = width >> 1;
+  const double scale = 1.0 / static_cast<double>(1 << (kNumLevels - 1 - level));
+  const double xs = x * scale - 0.5;
+  const double ys = y * scale - 0.5;
+  const double fx0 = std::floor(xs), fy0 = std::floor(ys);
+  const double ax = xs - fx0;
+  double ay = ys - fy0;
+  int i0 = static_cast<int>(fx0);
+  if (i0 < 0) i0 += width;  // x is within one texel of [0, width) here
+  else if (i0 >= width) i0 -= width;
+  int j0 = static_cast<int>(fy0);
+  // Beyond the first and last rows the texture is clamped (the apron holds the clamped rows).
+  if (j0 < 0) {
+    j0 = 0;
+    ay = 0.0;
+  } else if (j0 >= height - 1) {
+    j0 = height - 1;
+    ay = 0.0;
+  }
+  const int tx = i0 / kTileSize, ty = j0 / kTileSize;
+  const uint64_t key = TileKey(level, tx, ty);
+  if (memo_key_[level] != key || !memo_tile_[level]) {
+    memo_tile_[level] = sky_.GetTile(level, tx, ty);
+    memo_key_[level] = key;
+  }
+  const float* r0 = memo_tile_[level]->data() + ((j0 - ty * kTileSize + 1) * kStride + (i0 - tx * kTileSize + 1));
+  const float* r1 = r0 + kStride;
+  const float top = r0[0] + static_cast<float>(ax) * (r0[1] - r0[0]);
+  const float bottom = r1[0] + static_cast<float>(ax) * (r1[1] - r1[0]);
+  return top + static_cast<float>(ay) * (bottom - top);
+}
+
+float ProceduralSky::Sampler::Sample(double x, double y, double footprint) {
+  constexpr int kFinest = kNumLevels - 1;
+  if (!(footprint > 1.0)) return SampleLevel(kFinest, x, y);
+  const double lod = std::min(std::log2(footprint), static_cast<double>(kFinest));
+  const int l0 = static_cast<int>(std::floor(lod));
+  const double t = lod - l0;
+  const float a = SampleLevel(kFinest - l0, x, y);
+  if (l0 >= kFinest || t <= 0.0) return a;
+  const float b = SampleLevel(kFinest - l0 - 1, x, y);
+  return static_cast<float>((1.0 - t) * a + t * b);
+}
+
+}  // namespace ptzcal::calib::vision
