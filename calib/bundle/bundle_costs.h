@@ -15,6 +15,7 @@
 
 #include "calib/core/distortion.h"
 #include "calib/core/rotation.h"
+#include "calib/head/head_model.h"
 
 namespace ptzcal::calib::bundle_internal {
 
@@ -156,6 +157,53 @@ inline ceres::CostFunction* CreatePanTiltUnshared(const IntrinsicsLayout& layout
   return new ceres::AutoDiffCostFunction<F, 2, 5, kMaxDistortionCoeffs, 2, 3>(
       new F(ReprojectionCostPanTilt(layout, model, r2, observed)));
 }
+
+// Reprojection through the head's geometry (calib/head/head_model.h): ref_from_cam =
+// HeadBaseFromCam(head, reading); blocks (group intrinsics[5], shared intrinsics[5],
+// distortion[3], reading[2] (the frame's true encoder pan and tilt, rad), head[6], ray[3]).
+struct ReprojectionCostHead {
+  ReprojectionCostHead(const IntrinsicsLayout& layout, DistortionModel model, double r2, const Eigen::Vector2d& observed)
+      : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
+
+  template <typename T>
+  bool operator()(const T* group_k, const T* shared_k, const T* dist, const T* reading, const T* head, const T* ray,
+                  T* residual) const {
+    T pixel[2];
+    if (!ProjectToPixel(layout_, model_, r2_, group_k, shared_k, dist, HeadBaseFromCam(head, reading[0], reading[1]),
+                        ray, pixel)) {
+      return false;
+    }
+    residual[0] = pixel[0] - T(observed_(0));
+    residual[1] = pixel[1] - T(observed_(1));
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const IntrinsicsLayout& layout, DistortionModel model, double r2,
+                                     const Eigen::Vector2d& observed) {
+    return new ceres::AutoDiffCostFunction<ReprojectionCostHead, 2, 5, 5, kMaxDistortionCoeffs, 2, kNumHeadTerms, 3>(
+        new ReprojectionCostHead(layout, model, r2, observed));
+  }
+
+  IntrinsicsLayout layout_;
+  DistortionModel model_;
+  double r2_;
+  Eigen::Vector2d observed_;
+};
+
+// ReprojectionCostHead without the shared block (see WithoutSharedIntrinsics).
+struct ReprojectionCostHeadUnshared {
+  explicit ReprojectionCostHeadUnshared(ReprojectionCostHead cost) : cost_(std::move(cost)) {}
+  template <typename T>
+  bool operator()(const T* group_k, const T* dist, const T* reading, const T* head, const T* ray, T* residual) const {
+    return cost_(group_k, group_k, dist, reading, head, ray, residual);
+  }
+  static ceres::CostFunction* Create(const IntrinsicsLayout& layout, DistortionModel model, double r2,
+                                     const Eigen::Vector2d& observed) {
+    return new ceres::AutoDiffCostFunction<ReprojectionCostHeadUnshared, 2, 5, kMaxDistortionCoeffs, 2, kNumHeadTerms, 3>(
+        new ReprojectionCostHeadUnshared(ReprojectionCostHead(layout, model, r2, observed)));
+  }
+  ReprojectionCostHead cost_;
+};
 
 template <typename T>
 T WrapAngle(const T& a) {

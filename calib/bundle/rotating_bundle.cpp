@@ -16,6 +16,7 @@
 #include <unordered_set>
 
 #include "calib/bundle/bundle_costs.h"
+#include "calib/head/head_costs.h"
 
 namespace ptzcal::calib {
 namespace {
@@ -35,6 +36,8 @@ constexpr std::array<const char*, 5> kIntrinsicNames{"fx", "fy", "skew", "cx", "
 constexpr double kMaxRelativeFocalStddev = 0.5;  // of the focal length (fx, fy, skew)
 constexpr double kMaxDistortionStddev = 1.0;     // coefficient units
 constexpr double kMaxRotationStddevRad = 0.5;
+constexpr double kMaxHeadScaleStddev = 0.05;                    // an encoder scale known to 5% is not known
+constexpr double kMaxHeadAngleStddevRad = 2.0 * 3.14159265358979 / 180.0;  // nor a head angle to 2 deg
 
 std::array<bool, 5> MaskToArray(const IntrinsicsMask& m) { return {m.fx, m.fy, m.skew, m.cx, m.cy}; }
 
@@ -79,7 +82,7 @@ Eigen::Vector2d Normalise(const Intrinsics& k, const Eigen::Vector2d& pixel) {
 
 // What one tangent coordinate of the reduced (non-ray) parameter vector stands for.
 struct ParamInfo {
-  enum class Kind { kIntrinsic, kDistortion, kRotation, kEncoder } kind;
+  enum class Kind { kIntrinsic, kDistortion, kRotation, kEncoder, kHead } kind;
   int group = -1;  // intrinsic of a group's own block; -1 for the shared block
   int index = 0;   // which intrinsic [fx, fy, skew, cx, cy] / coefficient
 };
@@ -105,7 +108,12 @@ class BundleBuilder {
   bool AnyPriorOutvoted() const;
   void ComputeUncertainty(RotatingBundleResult* result);
   Eigen::Matrix3d FrameOrientation(int f) const;
-  bool RotationFixed(int f) const { return o_.fix_rotations || f == p_.reference_frame; }
+  // With the head model the base frame is the gauge: no frame is held.
+  bool RotationFixed(int f) const { return !head_mode_ && (o_.fix_rotations || f == p_.reference_frame); }
+  Result<void> ValidateHead() const;
+  void HeadUncertaintyFromInformation(const std::vector<ParamInfo>& info, const Eigen::MatrixXd& v,
+                                      const Eigen::VectorXd& lambda, double lmax, const std::vector<bool>& unobservable,
+                                      const std::vector<double>& sd, RotatingBundleResult* res) const;
 
   const RotatingBundleProblem& p_;
   const RotatingBundleOptions& o_;
@@ -124,6 +132,9 @@ class BundleBuilder {
   std::vector<std::array<double, 3>> rays_;
   std::array<double, 4> encoder_{1.0, 0.0, 1.0, 0.0};
   std::array<bool, 4> encoder_const_{true, true, true, true};
+  bool head_mode_ = false;
+  std::array<double, kNumHeadTerms> head_{};
+  std::array<bool, kNumHeadTerms> head_const_{};
   std::unique_ptr<ceres::Problem> problem_;
   int num_reprojection_residuals_ = 0;
   int num_prior_residuals_ = 0;
@@ -163,6 +174,10 @@ Result<void> BundleBuilder::Validate() {
     if (!IsRotation(fr.ref_from_cam)) return bad(Cat("frame ", f, ": ref_from_cam is not a rotation"));
   }
   // Options.
+  head_mode_ = o_.head.has_value();
+  if (head_mode_) {
+    if (auto h = ValidateHead(); !h) return h;
+  }
   if (o_.prior_sigma_deg && !o_.fix_rotations &&
       !(std::isfinite(*o_.prior_sigma_deg) && *o_.prior_sigma_deg > 0.0)) {
     return bad(Cat("prior sigma must be a positive number of degrees (got ", *o_.prior_sigma_deg, "); use fixed rotations to hold the angles exactly"));
@@ -216,7 +231,7 @@ Result<void> BundleBuilder::Validate() {
   }
   for (size_t f = 0; f < p_.frames.size(); ++f) {
     const bool constrained_otherwise =
-        RotationFixed(static_cast<int>(f)) ||
+        RotationFixed(static_cast<int>(f)) || head_mode_ ||
         (o_.prior_sigma_deg && p_.frames[f].pan_deg && p_.frames[f].tilt_deg);
     if (obs_per_frame[f] < 2 && !constrained_otherwise) {
       return MakeError(Errc::kTooFewPoints,
@@ -240,8 +255,32 @@ Result<void> BundleBuilder::Validate() {
   return {};
 }
 
+Result<void> BundleBuilder::ValidateHead() const {
+  const auto bad = [](std::string msg) { return MakeError(Errc::kInvalidArgument, std::move(msg)); };
+  const BundleHeadOptions& h = *o_.head;
+  if (!h.initial.IsFinite() || !std::isfinite(h.pan_sigma_deg) || !std::isfinite(h.tilt_sigma_deg) ||
+      !std::isfinite(h.prior_noise_px)) {
+    return MakeError(Errc::kNonFinite, "head options are not finite");
+  }
+  if (!(h.pan_sigma_deg > 0.0) || !(h.tilt_sigma_deg > 0.0) || !(h.prior_noise_px > 0.0)) {
+    return bad("head: the reading sigmas and the prior noise must be positive");
+  }
+  if (h.initial.pan_scale == 0.0 || h.initial.tilt_scale == 0.0) return bad("head: an encoder scale of zero");
+  if (o_.prior_sigma_deg || o_.fix_rotations || o_.estimate_pan_scale || o_.estimate_pan_offset ||
+      o_.estimate_tilt_scale || o_.estimate_tilt_offset || o_.rotation_model != BundleRotationModel::kGeneral) {
+    return bad("head: the head model replaces the rotation model, the angle priors and the encoder correction");
+  }
+  for (size_t f = 0; f < p_.frames.size(); ++f) {
+    if (!p_.frames[f].pan_deg || !p_.frames[f].tilt_deg) {
+      return bad(Cat("head: frame ", f, " has no reported pan and tilt"));
+    }
+  }
+  return {};
+}
+
 Eigen::Matrix3d BundleBuilder::FrameOrientation(int f) const {
   const auto& r = rot_[f];
+  if (head_mode_) return HeadBaseFromCam(head_.data(), r[0], r[1]);
   if (o_.rotation_model == BundleRotationModel::kPanTilt) {
     return OrientationFromPanTiltRoll(r[0], r[1], 0.0);
   }
@@ -290,9 +329,17 @@ void BundleBuilder::InitialiseParameters() {
     for (int i = 0; i < kMaxDistortionCoeffs; ++i) dist_[g][i] = d.coeffs[i];
   }
 
-  // Rotations.
+  // Rotations: with the head, the encoder readings start at the reported angles.
   rot_.resize(p_.frames.size());
+  if (head_mode_) {
+    head_ = o_.head->initial.ToBlock();
+    for (int i = 0; i < kNumHeadTerms; ++i) head_const_[i] = !o_.head->estimate[i];
+  }
   for (size_t f = 0; f < p_.frames.size(); ++f) {
+    if (head_mode_) {
+      rot_[f] = {DegToRad(*p_.frames[f].pan_deg), DegToRad(*p_.frames[f].tilt_deg), 0.0, 0.0};
+      continue;
+    }
     const Eigen::Matrix3d r = NearestRotation(p_.frames[f].ref_from_cam);
     if (o_.rotation_model == BundleRotationModel::kPanTilt) {
       const PanTiltRoll a = PanTiltRollFromOrientation(r);
@@ -371,7 +418,8 @@ Result<void> BundleBuilder::BuildProblem(bool robust_priors) {
     }
     AddWithSubset(&pr, dist_[g].data(), kMaxDistortionCoeffs, Indices(c.data(), kMaxDistortionCoeffs));
   }
-  const bool general = o_.rotation_model == BundleRotationModel::kGeneral;
+  const bool general = o_.rotation_model == BundleRotationModel::kGeneral && !head_mode_;
+  if (head_mode_) AddWithSubset(&pr, head_.data(), kNumHeadTerms, Indices(head_const_.data(), kNumHeadTerms));
   for (size_t f = 0; f < p_.frames.size(); ++f) {
     if (general) {
       pr.AddParameterBlock(rot_[f].data(), 4, new ceres::EigenQuaternionManifold);
@@ -402,7 +450,17 @@ Result<void> BundleBuilder::BuildProblem(bool robust_priors) {
     if (o_.loss == BundleLoss::kCauchy) loss = new ceres::CauchyLoss(o_.loss_scale_px);
     const auto model = dist_init_[g].model;
     const double r2 = dist_init_[g].r2;
-    if (any_shared_) {
+    if (head_mode_) {
+      if (any_shared_) {
+        pr.AddResidualBlock(bundle_internal::ReprojectionCostHead::Create(layout_, model, r2, ob.pixel), loss,
+                            group_k_[g].data(), shared_k_.data(), dist_[g].data(), rot_[ob.frame].data(), head_.data(),
+                            rays_[ob.point].data());
+      } else {
+        pr.AddResidualBlock(bundle_internal::ReprojectionCostHeadUnshared::Create(layout_, model, r2, ob.pixel), loss,
+                            group_k_[g].data(), dist_[g].data(), rot_[ob.frame].data(), head_.data(),
+                            rays_[ob.point].data());
+      }
+    } else if (any_shared_) {
       ceres::CostFunction* cost = general ? bundle_internal::ReprojectionCostGeneral::Create(layout_, model, r2, ob.pixel)
                                           : bundle_internal::ReprojectionCostPanTilt::Create(layout_, model, r2, ob.pixel);
       pr.AddResidualBlock(cost, loss, group_k_[g].data(), shared_k_.data(), dist_[g].data(),
@@ -414,6 +472,19 @@ Result<void> BundleBuilder::BuildProblem(bool robust_priors) {
                           rays_[ob.point].data());
     }
     num_reprojection_residuals_ += 2;
+  }
+  if (head_mode_) {
+    const BundleHeadOptions& h = *o_.head;
+    for (size_t f = 0; f < p_.frames.size(); ++f) {
+      const auto& fr = p_.frames[f];
+      ceres::CostFunction* cost = head_internal::EncoderReadingPrior::Create(
+          DegToRad(*fr.pan_deg), DegToRad(*fr.tilt_deg), DegToRad(h.pan_sigma_deg), DegToRad(h.tilt_sigma_deg),
+          h.prior_noise_px);
+      ceres::LossFunction* loss =
+          robust_priors ? new ceres::CauchyLoss(o_.outvote_sigmas * h.prior_noise_px) : nullptr;
+      pr.AddResidualBlock(cost, loss, rot_[f].data());
+      num_prior_residuals_ += 2;
+    }
   }
   if (use_priors_) {
     const double sigma_rad = DegToRad(*o_.prior_sigma_deg);
@@ -440,6 +511,17 @@ Result<void> BundleBuilder::BuildProblem(bool robust_priors) {
 }
 
 bool BundleBuilder::AnyPriorOutvoted() const {
+  if (head_mode_) {
+    for (size_t f = 0; f < p_.frames.size(); ++f) {
+      const double dp = std::abs(RadToDeg(rot_[f][0]) - *p_.frames[f].pan_deg);
+      const double dt = std::abs(RadToDeg(rot_[f][1]) - *p_.frames[f].tilt_deg);
+      if (dp > std::max(o_.outvote_sigmas * o_.head->pan_sigma_deg, o_.outvote_min_deg) ||
+          dt > std::max(o_.outvote_sigmas * o_.head->tilt_sigma_deg, o_.outvote_min_deg)) {
+        return true;
+      }
+    }
+    return false;
+  }
   if (!use_priors_) return false;
   const double thr = std::max(o_.outvote_sigmas * *o_.prior_sigma_deg, o_.outvote_min_deg);
   const auto wrap = [](double deg) { return RadToDeg(bundle_internal::WrapAngle(DegToRad(deg))); };
@@ -521,12 +603,25 @@ Result<RotatingBundleResult> BundleBuilder::Run() {
     res.distortion.push_back(d);
   }
   res.encoder = {encoder_[0], RadToDeg(encoder_[1]), encoder_[2], RadToDeg(encoder_[3])};
+  if (head_mode_) {
+    res.head = HeadGeometry::FromBlock(head_.data());
+    // The record's meaning: true = scale * reported + offset, so the encoder correction says the same.
+    res.encoder = {res.head->pan_scale, 0.0, res.head->tilt_scale, res.head->tilt_offset_deg};
+  }
   for (size_t f = 0; f < p_.frames.size(); ++f) {
     BundleFrameResult fr;
     fr.id = p_.frames[f].id;
     fr.ref_from_cam = FrameOrientation(static_cast<int>(f));
     fr.angles = PanTiltRollFromOrientation(fr.ref_from_cam);
     const auto& in = p_.frames[f];
+    if (head_mode_) {
+      // The solved encoder reading minus the reported one.
+      fr.pan_prior_residual_deg = RadToDeg(rot_[f][0]) - *in.pan_deg;
+      fr.tilt_prior_residual_deg = RadToDeg(rot_[f][1]) - *in.tilt_deg;
+      if (std::abs(*fr.pan_prior_residual_deg) > std::max(o_.outvote_sigmas * o_.head->pan_sigma_deg, o_.outvote_min_deg) ||
+          std::abs(*fr.tilt_prior_residual_deg) > std::max(o_.outvote_sigmas * o_.head->tilt_sigma_deg, o_.outvote_min_deg))
+        res.priors_outvoted = true;
+    }
     if (use_priors_) {
       const auto wrap = [](double deg) { return RadToDeg(bundle_internal::WrapAngle(DegToRad(deg))); };
       const double thr = std::max(o_.outvote_sigmas * *o_.prior_sigma_deg, o_.outvote_min_deg);
@@ -604,6 +699,7 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
     other_blocks.push_back(std::move(b));
   }
   add_other(encoder_.data(), encoder_const_.data(), 4, ParamInfo::Kind::kEncoder, -1);
+  if (head_mode_) add_other(head_.data(), head_const_.data(), kNumHeadTerms, ParamInfo::Kind::kHead, -1);
 
   ceres::Problem::EvaluateOptions eo;
   for (const auto& b : ray_blocks) eo.parameter_blocks.push_back(b.data);
@@ -618,6 +714,11 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
   for (const auto& b : other_blocks) {
     no += b.tangent_size;
     info.insert(info.end(), b.info.begin(), b.info.end());
+  }
+  if (head_mode_) {
+    for (int i = 0; i < kNumHeadTerms; ++i) {
+      if (head_const_[i]) res->head_uncertainty[i] = {std::nullopt, "held at its given value"};
+    }
   }
   if (no == 0) {
     res->stddev.assign(ng, {});
@@ -727,8 +828,14 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
       case ParamInfo::Kind::kDistortion: limit = kMaxDistortionStddev; break;
       case ParamInfo::Kind::kRotation: limit = kMaxRotationStddevRad; break;
       case ParamInfo::Kind::kEncoder: break;
+      case ParamInfo::Kind::kHead: limit = pi.index <= 1 ? kMaxHeadScaleStddev : kMaxHeadAngleStddevRad; break;
     }
     if (!(sd <= limit)) unobservable[i] = true;
+  }
+  if (head_mode_) {
+    std::vector<double> sd_all(no, 0.0);
+    for (int i = 0; i < no; ++i) sd_all[i] = std::sqrt(std::max(0.0, cov_n(i, i) * s2)) * dinv(i);
+    HeadUncertaintyFromInformation(info, v, lambda, lmax, unobservable, sd_all, res);
   }
 
   res->stddev.assign(ng, {});
@@ -746,6 +853,7 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
         case ParamInfo::Kind::kDistortion: names.insert("distortion"); break;
         case ParamInfo::Kind::kRotation: names.insert("rotation"); break;
         case ParamInfo::Kind::kEncoder: break;
+        case ParamInfo::Kind::kHead: names.insert(kHeadTermNames[pi.index]); break;
       }
       continue;
     }
@@ -759,6 +867,81 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
     }
   }
   res->unobservable.assign(names.begin(), names.end());
+}
+
+// Each head term's stddev, or why it has none: the parameters it shares a null (or an absurdly
+// weak) direction of the information with are what the poses could not tell it from, and the
+// known confounds of a two-axis head are said in their own words (docs/head.md).
+void BundleBuilder::HeadUncertaintyFromInformation(const std::vector<ParamInfo>& info, const Eigen::MatrixXd& v,
+                                                   const Eigen::VectorXd& lambda, double lmax,
+                                                   const std::vector<bool>& unobservable, const std::vector<double>& sd,
+                                                   RotatingBundleResult* res) const {
+  const int no = static_cast<int>(info.size());
+  // The weakest directions: null ones, or within 1e-6 of the largest eigenvalue (the ones that
+  // make a deviation absurd).
+  std::vector<int> weak;
+  for (int k = 0; k < no; ++k) {
+    if (lambda(k) <= std::max(o_.rank_tolerance, 1e-6) * lmax) weak.push_back(k);
+  }
+  if (weak.empty()) {
+    int kmin = 0;
+    for (int k = 1; k < no; ++k) {
+      if (lambda(k) < lambda(kmin)) kmin = k;
+    }
+    weak.push_back(kmin);
+  }
+  const auto name_of = [&](const ParamInfo& pi) -> std::string {
+    switch (pi.kind) {
+      case ParamInfo::Kind::kIntrinsic:
+        if (pi.index == 0 && o_.square_pixels) return "focal length";
+        return kIntrinsicNames[pi.index];
+      case ParamInfo::Kind::kDistortion: return "distortion";
+      case ParamInfo::Kind::kRotation: return "the frames' encoder readings";
+      case ParamInfo::Kind::kEncoder: return "encoder correction";
+      case ParamInfo::Kind::kHead: return kHeadTermNames[pi.index];
+    }
+    return "?";
+  };
+  for (int i = 0; i < no; ++i) {
+    if (info[i].kind != ParamInfo::Kind::kHead) continue;
+    const int term = info[i].index;
+    HeadTermUncertainty& out = res->head_uncertainty[term];
+    if (!unobservable[i]) {
+      const double scale = term <= 1 ? 1.0 : RadToDeg(1.0);
+      out = {sd[i] * scale, ""};
+      continue;
+    }
+    // Partners: the parameters with the largest weight in the weak directions this term is in.
+    std::set<std::string> partners;
+    for (int k : weak) {
+      if (std::abs(v(i, k)) < 0.1) continue;
+      for (int j = 0; j < no; ++j) {
+        if (j != i && std::abs(v(j, k)) >= 0.3 * std::abs(v(i, k))) partners.insert(name_of(info[j]));
+      }
+    }
+    const auto has = [&](const char* n) { return partners.count(n) > 0; };
+    const std::string term_name = kHeadTermNames[term];
+    std::string reason;
+    if (term == 3 && has("cx")) {
+      reason = "collimation is confounded with the principal point's cx / f: only the perspective of a wide field separates them";
+    } else if (term == 2 && has("cy")) {
+      reason = "the tilt offset is confounded with the principal point's cy / f: only the perspective of a wide field separates them";
+    } else if ((term == 4 && has("camera_roll_deg")) || (term == 5 && has("trunnion_deg"))) {
+      reason = "trunnion and camera roll are both a roll about the optical axis unless the head tilts";
+    } else if (term <= 1 && (has("focal length") || has("fx") || has("fy"))) {
+      reason = "the encoder scale is confounded with the focal length at narrow fields: include a wide setting";
+    } else if (partners.empty()) {
+      reason = "the poses do not pin it";
+    } else {
+      reason = "the poses do not tell it from";
+      bool first = true;
+      for (const std::string& p : partners) {
+        reason += (first ? " " : ", ") + p;
+        first = false;
+      }
+    }
+    out = {std::nullopt, reason};
+  }
 }
 
 }  // namespace

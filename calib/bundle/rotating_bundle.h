@@ -15,6 +15,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -23,6 +24,7 @@
 #include "calib/core/distortion.h"
 #include "calib/core/error.h"
 #include "calib/core/rotation.h"
+#include "calib/head/head_model.h"
 
 namespace ptzcal::calib {
 
@@ -83,6 +85,27 @@ enum class BundleRotationModel {
 
 enum class BundleLoss { kNone, kHuber, kCauchy };
 
+// The head's own geometry in the bundle (calib/head/head_model.h, docs/head.md). Every frame must
+// carry both reported angles. Each frame's orientation is then
+//     ref_from_cam = base_from_cam(head, pan_j, tilt_j)
+// where (pan_j, tilt_j) are the frame's true encoder readings, free parameters under the prior
+// (pan_j - reported_pan) / pan_sigma_deg and the same for tilt (the reading noise: a quantised
+// encoder of step s has s / sqrt(12)). The head terms are shared by all frames and zoom groups.
+// The gauge is the head's base frame (no reference frame is held): the scene rays are expressed in
+// it. rotation_model, prior_sigma_deg, fix_rotations and the encoder correction are not used and
+// must be left at their defaults.
+struct BundleHeadOptions {
+  HeadGeometry initial;  // start (and the value of every held term)
+  // Which terms are estimated, in kHeadTermNames order; held terms keep `initial`.
+  std::array<bool, kNumHeadTerms> estimate{true, true, true, true, true, true};
+  double pan_sigma_deg = 0.01 / 3.4641016151377544;   // a 0.01 deg step, uniform
+  double tilt_sigma_deg = 0.01 / 3.4641016151377544;
+  // The reprojection residuals' noise in pixels (e.g. from a first solve): it scales the prior's
+  // residuals so that the covariance, scaled by the residual variance, gives the prior its
+  // information 1 / sigma^2. HeadEstimate (calib/bundle/head_estimation.h) sets it from the data.
+  double prior_noise_px = 1.0;
+};
+
 struct RotatingBundleOptions {
   // Intrinsics held at their initial value, in every group.
   IntrinsicsMask fixed;
@@ -121,6 +144,9 @@ struct RotatingBundleOptions {
   BundleLoss loss = BundleLoss::kNone;
   double loss_scale_px = 1.0;  // Huber / Cauchy scale, pixels (> 0)
 
+  // The head's geometry instead of free rotations (see BundleHeadOptions); nullopt: not used.
+  std::optional<BundleHeadOptions> head;
+
   int max_iterations = 100;
   double function_tolerance = 1e-14;
   double gradient_tolerance = 1e-14;
@@ -157,6 +183,10 @@ struct EncoderCorrection {
 };
 
 struct RotatingBundleResult {
+  // With options.head: the solved head, and per term its stddev or why it has none (held, or
+  // left undetermined by the poses: the reason names what it cannot be told from).
+  std::optional<HeadGeometry> head;
+  HeadUncertainty head_uncertainty;
   std::vector<Intrinsics> intrinsics;          // per zoom group
   std::vector<Distortion> distortion;          // per zoom group
   // Per zoom group; empty when !compute_uncertainty or the Jacobian could not be evaluated.
