@@ -1,6 +1,10 @@
-# What ptzcald and ptzctl share: the protocol codec, logging, the configuration, the calibration
-# record.
+# What ptzcald and ptzctl share: the protocol codec, logging, the calibration record.
 ptzcal_add_library(ptzcal_daemon_core
-  SRCS log.cpp protocol.cpp config.cpp calibration_record.cpp
-  DEPS nlohmann_json::nlohmann_json ptzcal_calib_core
+  SRCS log.cpp protocol.cpp calibration_record.cpp
+  DEPS nlohmann_json::nlohmann_json ptzcal_calib_core)
+
+# ptzcald's configuration, validated against the driver table (so ptzctl does not link drivers).
+ptzcal_add_library(ptzcal_daemon_config
+  SRCS config.cpp
+  DEPS ptzcal_daemon_core ptzcal_drivers_registry
   PRIVATE_DEPS tomlplusplus::tomlplusplus)

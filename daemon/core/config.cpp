@@ -4,8 +4,12 @@
 
 #include <cmath>
 #include <fstream>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <variant>
+
+#include "drivers/registry/registry.h"
 
 namespace ptzcal::daemon {
 namespace {
@@ -150,6 +154,89 @@ class Reader {
   bool failed_ = false;
 };
 
+// A TOML value as a driver option input (typed: the driver table checks the type).
+std::optional<drivers::OptionInput> OptionInputOf(const toml::node& v) {
+  if (auto s = v.value_exact<std::string>()) return drivers::OptionInput{drivers::OptionValue(*s)};
+  if (auto i = v.value_exact<int64_t>()) return drivers::OptionInput{drivers::OptionValue(*i)};
+  if (auto d = v.value_exact<double>()) return drivers::OptionInput{drivers::OptionValue(*d)};
+  if (auto b = v.value_exact<bool>()) return drivers::OptionInput{drivers::OptionValue(*b)};
+  return std::nullopt;
+}
+
+// The keys of `t` but `skip`, as option inputs; a key of no option type is failed here.
+drivers::OptionInputs OptionInputsOf(const toml::table& t, const std::string& section,
+                                     std::initializer_list<const char*> skip, Reader& r) {
+  drivers::OptionInputs in;
+  for (const auto& [k, v] : t) {
+    const std::string key(k.str());
+    bool skipped = false;
+    for (const char* s : skip) skipped = skipped || key == s;
+    if (skipped) continue;
+    if (auto input = OptionInputOf(v)) in[key] = *input;
+    else r.Fail(section + "." + key, "expected a string, number or boolean, got " + Reader::TypeName(v));
+  }
+  return in;
+}
+
+std::string JoinNames(const std::vector<std::string>& names) {
+  std::string s;
+  for (const auto& n : names) s += (s.empty() ? "" : ", ") + n;
+  return s;
+}
+
+// [ptz] and [frames] against the driver table, then the rule between them. Both sections are
+// read even when absent (the mock defaults), so the rule is checked on every file.
+void ReadPtzAndFrames(const toml::table& root, Reader& r, Config* c) {
+  bool ptz_ok = false, frames_ok = false;
+  const drivers::PtzDriverSpec* driver = nullptr;
+  const drivers::FrameSourceSpec* source = nullptr;
+  drivers::OptionInputs ptz_in, frames_in;
+  const toml::table* ptz = r.Section(root, "ptz");
+  const toml::table* frames = r.Section(root, "frames");
+  if (ptz) {
+    if (const toml::node* n = ptz->get("driver"); n && !n->value_exact<std::string>())
+      r.Fail("ptz.driver", "expected a string, got " + Reader::TypeName(*n));
+    else if (n)
+      c->ptz.driver = *n->value_exact<std::string>();
+    ptz_in = OptionInputsOf(*ptz, "ptz", {"driver"}, r);
+  }
+  driver = drivers::FindPtzDriver(c->ptz.driver);
+  if (!driver) {
+    r.Fail("ptz.driver", "'" + c->ptz.driver + "' is not one of " + JoinNames(drivers::PtzDriverNames()));
+  } else {
+    auto v = drivers::ValidatePtzOptions(*driver, ptz_in);
+    if (auto* issues = std::get_if<drivers::OptionIssues>(&v)) {
+      for (const auto& i : *issues) r.Fail("ptz." + i.key, i.message);
+    } else {
+      c->ptz.options = std::get<drivers::OptionValues>(std::move(v));
+      ptz_ok = true;
+    }
+  }
+
+  if (frames) {
+    r.String(*frames, "frames", "source", &c->frames.source);
+    r.Integer(*frames, "frames", "grab_timeout_ms", &c->frames.grab_timeout_ms, 10, 60000);
+    frames_in = OptionInputsOf(*frames, "frames", {"source", "grab_timeout_ms"}, r);
+  }
+  source = drivers::FindFrameSource(c->frames.source);
+  if (!source) {
+    r.Fail("frames.source", "'" + c->frames.source + "' is not one of " + JoinNames(drivers::FrameSourceNames()));
+  } else {
+    auto v = drivers::ValidateFrameOptions(*source, frames_in);
+    if (auto* issues = std::get_if<drivers::OptionIssues>(&v)) {
+      for (const auto& i : *issues) r.Fail("frames." + i.key, i.message);
+    } else {
+      c->frames.options = std::get<drivers::OptionValues>(std::move(v));
+      frames_ok = true;
+    }
+  }
+
+  if (ptz_ok && frames_ok) {
+    if (auto why = drivers::CheckPairing(*driver, c->ptz.options, *source))
+      r.Fail("frames.source", frames ? *why : "no [frames] section, so the default 'mock' frames: " + *why);
+  }
+}
+
 }  // namespace
 
 std::expected<Config, std::string> ParseConfig(const std::string& toml_text, const std::string& origin) {
@@ -178,40 +265,7 @@ std::expected<Config, std::string> ParseConfig(const std::string& toml_text, con
     if (c.daemon.socket_path.size() >= 108) r.Fail("daemon.socket", "longer than a Unix socket path may be (107)");
     if (c.daemon.state_directory.empty()) r.Fail("daemon.state_directory", "must not be empty");
   }
-  if (const toml::table* t = r.Section(root, "ptz")) {
-    r.String(*t, "ptz", "driver", &c.ptz.driver,
-             {"mock", "pelco-d", "visca", "visca-ip", "uvc", "cia402"});
-    for (const auto& [k, v] : *t) {
-      const std::string key(k.str());
-      if (key == "driver") continue;
-      if (auto s = v.value_exact<std::string>()) c.ptz.options[key] = *s;
-      else if (auto i = v.value_exact<int64_t>()) c.ptz.options[key] = std::to_string(*i);
-      else if (auto b = v.value_exact<bool>()) c.ptz.options[key] = *b ? "true" : "false";
-      else if (auto d = v.value_exact<double>()) {
-        std::ostringstream os;
-        os << *d;
-        c.ptz.options[key] = os.str();
-      } else {
-        r.Fail("ptz." + key, "expected a string, number or boolean, got " + Reader::TypeName(v));
-      }
-    }
-    if (c.ptz.driver != "mock" && c.ptz.driver != "visca-ip" && c.ptz.driver != "cia402" &&
-        !c.ptz.options.count("device") && !c.ptz.options.count("simulate"))
-      r.Fail("ptz.device", "required for driver '" + c.ptz.driver + "'");
-    if (c.ptz.driver == "visca-ip" && !c.ptz.options.count("host"))
-      r.Fail("ptz.host", "required for driver 'visca-ip'");
-  }
-  if (const toml::table* t = r.Section(root, "frames")) {
-    r.CheckKeys(*t, "frames", {"source", "device", "format", "width", "height", "grab_timeout_ms"});
-    r.String(*t, "frames", "source", &c.frames.source, {"mock", "v4l2"});
-    r.String(*t, "frames", "device", &c.frames.device);
-    r.String(*t, "frames", "format", &c.frames.format);
-    r.Integer(*t, "frames", "width", &c.frames.width, 16, 16384);
-    r.Integer(*t, "frames", "height", &c.frames.height, 16, 16384);
-    r.Integer(*t, "frames", "grab_timeout_ms", &c.frames.grab_timeout_ms, 10, 60000);
-    if (c.frames.source == "v4l2" && c.frames.device.empty())
-      r.Fail("frames.device", "required for source 'v4l2'");
-  }
+  ReadPtzAndFrames(root, r, &c);
   if (const toml::table* t = r.Section(root, "limits")) {
     r.CheckKeys(*t, "limits", {"pan_min_deg", "pan_max_deg", "tilt_min_deg", "tilt_max_deg",
                                "zoom_min", "zoom_max", "max_continuous_ms"});

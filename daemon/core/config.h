@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "drivers/common/driver_options.h"
+
 namespace ptzcal::daemon {
 
 struct DaemonSection {
@@ -18,21 +20,19 @@ struct DaemonSection {
   int max_line_bytes = 65536;
 };
 
-// The PTZ head. driver: mock | pelco-d | visca | visca-ip | uvc | cia402. Every other key of the
-// [ptz] table is passed to the driver as a string option (device, baud, address, host, port,
-// model, can_interface, pan_node, tilt_node, simulate, ...).
+// The PTZ head: a driver of the driver table (drivers/registry/registry.h) and its options, every
+// other key of [ptz], validated against the driver's declaration (types, ranges, defaults filled).
 struct PtzSection {
   std::string driver = "mock";
-  std::map<std::string, std::string> options;
+  drivers::OptionValues options;
 };
 
+// The frame source: `source` names an entry of the driver table's frame sources; its other keys
+// but grab_timeout_ms are that source's options, validated like [ptz].
 struct FramesSection {
-  std::string source = "mock";  // mock | v4l2
-  std::string device;           // v4l2: /dev/videoN
-  std::string format = "auto";
-  int width = 640;
-  int height = 480;
+  std::string source = "mock";
   int grab_timeout_ms = 2000;
+  drivers::OptionValues options;
 };
 
 // Soft limits: the daemon never commands a move outside them (drivers/common/soft_limits.h).
@@ -94,7 +94,10 @@ struct Config {
 };
 
 // Parses and validates TOML text; `origin` names the file in messages. The error is one line
-// per problem: "ptzcald.toml: limits.pan_min_deg: expected a number, got string".
+// per problem: "ptzcald.toml: limits.pan_min_deg: expected a number, got string". Everything
+// start-up checks is checked here, without opening a device: every key, every driver and
+// frame-source option, and the rules between sections, so `ptzcald --check-config` passes exactly
+// the files the daemon starts with.
 std::expected<Config, std::string> ParseConfig(const std::string& toml_text, const std::string& origin);
 std::expected<Config, std::string> LoadConfig(const std::string& path);
 

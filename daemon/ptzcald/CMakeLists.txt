@@ -1,12 +1,11 @@
-# ptzcald: the event loop, the device thread, recalibration jobs, the state store.
+# ptzcald: the event loop, the device thread, recalibration jobs, the state store. The drivers
+# come from the driver table (drivers/registry); nothing here includes tools/.
 ptzcal_add_library(ptzcal_daemon_server
   SRCS server.cpp device_worker.cpp recalibration_job.cpp calibration_store.cpp hardware.cpp
        frame_solver.cpp drift_monitor.cpp
-  DEPS ptzcal_daemon_core ptzcal_driver_common ptzcal_drivers_mock ptzcal_calib_zoom ptzcal_calib_io
-       ptzcal_calib_vision ptzcal_calib_imagecal ptzcal_drivers_v4l2 ptzcal_drivers_sim ptzcal_drivers_serial
-       PkgConfig::SYSTEMD opencv_core)
-# The driver makers are an object library (their registration objects must be linked whole).
+  DEPS ptzcal_daemon_core ptzcal_daemon_config ptzcal_drivers_registry ptzcal_driver_common ptzcal_drivers_mock
+       ptzcal_calib_zoom ptzcal_calib_io ptzcal_calib_vision ptzcal_calib_imagecal PkgConfig::SYSTEMD opencv_core)
 ptzcal_add_executable(ptzcald
   SRCS main.cpp
-  DEPS ptzcal_daemon_server ptzcal_ptz_makers)
+  DEPS ptzcal_daemon_server)
 install(TARGETS ptzcald RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})

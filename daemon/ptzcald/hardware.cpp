@@ -1,58 +1,17 @@
 #include "daemon/ptzcald/hardware.h"
 
-#include <algorithm>
-#include <functional>
-#include <map>
-
-#include "drivers/common/soft_limits.h"
-#include "drivers/sim/sim_pelco_d.h"
-#include "drivers/sim/sim_visca.h"
-#include "drivers/visca/visca_models.h"
-#include "tools/ptzcal/command.h"
-#include "tools/ptzcal/ptz_driver_makers.h"
-#include "drivers/mock/mock_ptz.h"
-#include "drivers/v4l2/pixel_format.h"
-#include "drivers/v4l2/v4l2_capture.h"
+#include "drivers/registry/registry.h"
+#include "drivers/sim/sim_device.h"
 
 namespace ptzcal::daemon {
 
 Hardware::Hardware() = default;
 Hardware::~Hardware() {
   if (worker) worker->Shutdown();
+  worker.reset();  // before the simulated camera its driver talks to
 }
 Hardware::Hardware(Hardware&&) noexcept = default;
 Hardware& Hardware::operator=(Hardware&&) noexcept = default;
-
-namespace {
-
-// Builds a driver with the same maker as `ptzcal ptz --driver NAME`: the [ptz] keys are that
-// command's option names (docs/serial.md, docs/hardware.md), turned into "--key value".
-std::expected<std::unique_ptr<drivers::PtzDriver>, std::string> MakeRealDriver(
-    const std::string& name, const std::map<std::string, std::string>& options) {
-  const tools::PtzDriverMaker* maker = tools::FindPtzDriverMaker(name);
-  if (!maker) return std::unexpected("ptz.driver '" + name + "' is not built into this ptzcald");
-  std::vector<std::string> args;
-  for (const auto& [key, value] : options) {
-    if (key == "simulate") continue;
-    const bool is_flag = std::find(maker->flags.begin(), maker->flags.end(), key) != maker->flags.end();
-    const bool is_option = std::find(maker->options.begin(), maker->options.end(), key) != maker->options.end();
-    if (!is_flag && !is_option) return std::unexpected("ptz." + key + ": not an option of driver '" + name + "'");
-    if (is_flag) {
-      if (value == "true") args.push_back("--" + key);
-      else if (value != "false") return std::unexpected("ptz." + key + ": expected true or false");
-    } else {
-      args.push_back("--" + key);
-      args.push_back(value);
-    }
-  }
-  tools::ArgParser parser(maker->flags, maker->options);
-  if (auto err = parser.Parse(args)) return std::unexpected("ptz: " + *err);
-  auto d = maker->make(parser);
-  if (!d) return std::unexpected("ptz: " + d.error().ToString());
-  return std::move(*d);
-}
-
-}  // namespace
 
 drivers::SyntheticCamera MockCameraFromConfig(const MockSection& m) {
   drivers::SyntheticCamera c;
@@ -70,6 +29,15 @@ drivers::SyntheticCamera MockCameraFromConfig(const MockSection& m) {
   return c;
 }
 
+drivers::MockPtzOptions MockHeadFromConfig(const MockSection& m) {
+  drivers::MockPtzOptions o;
+  o.max_speed_dps = m.max_speed_dps;
+  o.zoom_raw_max = m.zoom_raw_max;
+  o.pan_encoder_scale = m.pan_encoder_scale;
+  o.tilt_encoder_scale = m.tilt_encoder_scale;
+  return o;
+}
+
 drivers::SoftLimits SoftLimitsFromConfig(const LimitsSection& l) {
   drivers::SoftLimits s;
   s.pan_deg = drivers::AxisRange{l.pan_min_deg, l.pan_max_deg};
@@ -79,80 +47,34 @@ drivers::SoftLimits SoftLimitsFromConfig(const LimitsSection& l) {
   return s;
 }
 
-std::expected<Hardware, std::string> MakeHardware(const Config& config, drivers::Clock* clock) {
+drivers::Result<Hardware> MakeHardware(const Config& config, const HardwareContext& context) {
   const drivers::SoftLimits limits = SoftLimitsFromConfig(config.limits);
-  if (auto v = drivers::ValidateSoftLimits(limits); !v) return std::unexpected("limits: " + v.error().ToString());
+  if (auto v = drivers::ValidateSoftLimits(limits); !v) return std::unexpected(v.error());
+  const drivers::PtzDriverSpec* driver = drivers::FindPtzDriver(config.ptz.driver);
+  const drivers::FrameSourceSpec* source = drivers::FindFrameSource(config.frames.source);
+  if (!driver || !source)
+    return drivers::MakeError(drivers::Errc::kInvalidArgument, "configuration not validated by ParseConfig");
 
   Hardware hw;
-  std::unique_ptr<drivers::PtzDriver> ptz;
-  std::unique_ptr<drivers::FrameSource> frames;
-  drivers::MockPtz* mock = nullptr;
-  std::function<drivers::MockPose()> sim_pose;
+  hw.mock_head = MockHeadFromConfig(config.mock);
+  const drivers::SyntheticCamera mock_camera = MockCameraFromConfig(config.mock);
+  drivers::DriverContext dc;
+  dc.clock = context.clock;
+  dc.serial_io = context.serial_io;
+  dc.can_io = context.can_io;
+  dc.v4l2_io = context.v4l2_io;
+  dc.mock_head = &hw.mock_head;
+  dc.mock_camera = &mock_camera;
 
-  if (config.ptz.driver == "mock") {
-    drivers::MockPtzOptions o;
-    o.max_speed_dps = config.mock.max_speed_dps;
-    o.zoom_raw_max = config.mock.zoom_raw_max;
-    o.pan_encoder_scale = config.mock.pan_encoder_scale;
-    o.tilt_encoder_scale = config.mock.tilt_encoder_scale;
-    hw.mock_head = o;
-    auto m = std::make_unique<drivers::MockPtz>(o, clock);
-    mock = m.get();
-    ptz = std::move(m);
-  } else {
-    std::map<std::string, std::string> options = config.ptz.options;
-    if (auto sim = options.find("simulate"); sim != options.end()) {
-      // The built-in simulated camera on a pty, driven by the real driver over the real termios
-      // path; the mock frame source follows its true pose.
-      if (sim->second == "visca" && config.ptz.driver == "visca") {
-        auto cam = std::make_unique<drivers::sim::SimViscaCamera>();
-        if (auto r = cam->Start(); !r) return std::unexpected("simulated VISCA camera: " + r.error().ToString());
-        drivers::sim::SimViscaCamera* c = cam.get();
-        const double zmax = std::max(1.0, static_cast<double>(drivers::visca::FindViscaModel("evi-d70")->zoom_tele));
-        sim_pose = [c, zmax] { return drivers::MockPose{c->pan_deg(), c->tilt_deg(), c->zoom_raw() / zmax}; };
-        options["device"] = cam->device_path();
-        hw.simulated = std::move(cam);
-      } else if (sim->second == "pelco-d" && config.ptz.driver == "pelco-d") {
-        auto dome = std::make_unique<drivers::sim::SimPelcoDDome>();
-        if (auto r = dome->Start(); !r) return std::unexpected("simulated Pelco-D dome: " + r.error().ToString());
-        drivers::sim::SimPelcoDDome* d = dome.get();
-        sim_pose = [d] { return drivers::MockPose{d->pan_deg(), d->tilt_deg(), d->zoom_raw() / 0x8540}; };
-        options["device"] = dome->device_path();
-        hw.simulated = std::move(dome);
-      } else {
-        return std::unexpected("ptz.simulate: '" + sim->second + "' needs ptz.driver '" + sim->second +
-                               "' (pelco-d or visca)");
-      }
-    }
-    auto d = MakeRealDriver(config.ptz.driver, options);
-    if (!d) return std::unexpected(d.error());
-    ptz = std::move(*d);
-  }
+  auto backend = drivers::MakePtzBackend(*driver, config.ptz.options, dc);
+  if (!backend) return std::unexpected(backend.error());
+  auto frames = drivers::MakeFrameSource(*source, config.frames.options, dc, backend->true_pose);
+  if (!frames) return std::unexpected(frames.error());
+  if (source->needs_true_pose) hw.mock_truth = mock_camera;
 
-  if (config.frames.source == "mock") {
-    hw.mock_truth = MockCameraFromConfig(config.mock);
-    std::function<drivers::MockPose()> pose;
-    if (mock) pose = [mock] { return mock->TruePose(); };
-    else if (sim_pose) pose = sim_pose;
-    else return std::unexpected("frames.source 'mock' renders what the mock head or a simulated camera points at: use ptz.driver 'mock' or ptz.simulate");
-    frames = std::make_unique<drivers::SyntheticFrameSource>(*hw.mock_truth, pose, clock);
-  } else if (config.frames.source == "v4l2") {
-    drivers::V4l2CaptureOptions o;
-    o.device = config.frames.device;
-    o.width = config.frames.width;
-    o.height = config.frames.height;
-    if (config.frames.format != "auto") {
-      auto fourcc = drivers::FourccFromString(config.frames.format);
-      if (!fourcc) return std::unexpected("frames.format: '" + config.frames.format + "' is not a V4L2 pixel format");
-      o.fourcc = *fourcc;
-    }
-    frames = std::make_unique<drivers::V4l2Capture>(o);
-  } else {
-    return std::unexpected("frames.source '" + config.frames.source + "' is unknown");
-  }
-
-  auto limited = std::make_unique<drivers::SoftLimitedPtz>(std::move(ptz), limits);
-  hw.worker = std::make_unique<DeviceWorker>(std::move(limited), std::move(frames));
+  hw.simulated = std::move(backend->simulated);
+  auto limited = std::make_unique<drivers::SoftLimitedPtz>(std::move(backend->driver), limits);
+  hw.worker = std::make_unique<DeviceWorker>(std::move(limited), std::move(*frames));
   return hw;
 }
 

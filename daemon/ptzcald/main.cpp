@@ -35,7 +35,9 @@ void Usage() {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+// The whole daemon but for its devices' system calls, which `context` may replace with fakes
+// (tests/integration/daemon/ptzcald_fakes.cpp runs the daemon on the CAN and V4L2 fakes).
+int PtzcaldMain(int argc, char** argv, const ptzcal::daemon::HardwareContext& context) {
   using namespace ptzcal::daemon;
   std::vector<std::string> args(argv + 1, argv + argc);
   std::string config_path, socket_path, state_dir, log_levels;
@@ -94,6 +96,15 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (check_only) {
+    // Everything start-up does but opening devices and the state directory: ParseConfig has
+    // checked every key against the driver table and the rules between sections; building the
+    // hardware (which never opens a device) shows a configuration start-up would still refuse.
+    auto hw = MakeHardware(*config, context);
+    if (!hw) {
+      std::fprintf(stderr, "ptzcald: %s: %s\n", config_path.empty() ? "(defaults)" : config_path.c_str(),
+                   hw.error().ToString().c_str());
+      return 2;
+    }
     std::printf("configuration ok\n");
     return 0;
   }
@@ -103,9 +114,9 @@ int main(int argc, char** argv) {
     PTZCAL_LOG(kLog, kError) << store.error();
     return 1;
   }
-  auto hw = MakeHardware(*config);
+  auto hw = MakeHardware(*config, context);
   if (!hw) {
-    PTZCAL_LOG(kLog, kError) << hw.error();
+    PTZCAL_LOG(kLog, kError) << hw.error().ToString();
     return 1;
   }
   ServerOptions options;
@@ -115,3 +126,7 @@ int main(int argc, char** argv) {
   Server server(std::move(options), std::move(hw->worker), std::move(*store), MakeFrameSolver());
   return server.Run();
 }
+
+#ifndef PTZCALD_NO_MAIN
+int main(int argc, char** argv) { return PtzcaldMain(argc, argv, ptzcal::daemon::HardwareContext{}); }
+#endif

@@ -988,7 +988,7 @@ void Server::CmdReload(Client& c, const Request& r) {
   // What needs a restart (devices, socket, state) is kept and reported.
   std::vector<std::string> restart;
   if (cfg->ptz.driver != options_.config.ptz.driver || cfg->ptz.options != options_.config.ptz.options) restart.push_back("ptz");
-  if (cfg->frames.source != options_.config.frames.source || cfg->frames.device != options_.config.frames.device) restart.push_back("frames");
+  if (cfg->frames.source != options_.config.frames.source || cfg->frames.options != options_.config.frames.options) restart.push_back("frames");
   if (cfg->daemon.socket_path != options_.config.daemon.socket_path) restart.push_back("daemon.socket");
   if (cfg->daemon.state_directory != options_.config.daemon.state_directory) restart.push_back("daemon.state_directory");
   if (cfg->limits.pan_min_deg != options_.config.limits.pan_min_deg || cfg->limits.pan_max_deg != options_.config.limits.pan_max_deg ||

@@ -5,7 +5,7 @@
 namespace ptzcal::drivers {
 namespace {
 
-class MonotonicClock final : public Clock {
+class PosixMonotonicClock final : public Clock {
  public:
   int64_t NowNs() const override {
     timespec ts;
@@ -22,8 +22,8 @@ class MonotonicClock final : public Clock {
 
 }  // namespace
 
-Clock& SteadyClock() {
-  static MonotonicClock clock;
+Clock& MonotonicClock() {
+  static PosixMonotonicClock clock;
   return clock;
 }
 

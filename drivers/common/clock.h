@@ -16,7 +16,7 @@ class Clock {
 };
 
 // CLOCK_MONOTONIC and nanosleep.
-Clock& SteadyClock();
+Clock& MonotonicClock();
 
 // Simulated time: SleepForNs advances the clock at once. Thread-safe.
 class FakeClock final : public Clock {

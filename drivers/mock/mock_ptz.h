@@ -35,7 +35,7 @@ struct MockPose {
 
 class MockPtz final : public PtzDriver {
  public:
-  explicit MockPtz(MockPtzOptions options, Clock* clock = &SteadyClock());
+  explicit MockPtz(MockPtzOptions options, Clock* clock = &MonotonicClock());
 
   std::string Name() const override { return "mock"; }
   Result<void> Open() override;

@@ -45,7 +45,7 @@ struct SyntheticCamera {
 class SyntheticFrameSource final : public FrameSource {
  public:
   using PoseFn = std::function<MockPose()>;
-  SyntheticFrameSource(SyntheticCamera camera, PoseFn pose, Clock* clock = &SteadyClock());
+  SyntheticFrameSource(SyntheticCamera camera, PoseFn pose, Clock* clock = &MonotonicClock());
   ~SyntheticFrameSource() override;
 
   std::string Name() const override { return "synthetic"; }

@@ -1,31 +1,30 @@
 // `ptzcal ptz`: PTZ bring-up on real hardware, or against the built-in simulated camera on a pty
-// (--simulate). Drivers come from the PtzDriverMaker registry (ptz_driver_makers.h); this file
-// registers the serial ones (pelco-d, visca) and VISCA over IP (visca-ip). Every move goes
-// through SoftLimitedPtz with the limits given by --pan-min ... --zoom-max. docs/serial.md
-// documents every flag and the output format.
+// (--simulate). Every driver of the driver table (drivers/registry/registry.h) is offered, with
+// its options spelt as flags (pan_node is --pan-node: drivers::FlagFromKey, the one place the two
+// spellings meet) and validated by the table, exactly as ptzcald validates its [ptz] section.
+// Every move goes through SoftLimitedPtz with the limits given by --pan-min ... --zoom-max.
+// docs/serial.md and docs/hardware.md document the commands and the output format.
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <set>
 #include <string>
 #include <thread>
+#include <variant>
 #include <vector>
 
 #include "drivers/common/soft_limits.h"
-#include "drivers/pelco_d/pelco_d_driver.h"
-#include "drivers/sim/sim_pelco_d.h"
-#include "drivers/sim/sim_visca.h"
-#include "drivers/visca/visca_driver.h"
+#include "drivers/registry/registry.h"
 #include "tools/ptzcal/command.h"
-#include "tools/ptzcal/ptz_driver_makers.h"
 
 namespace ptzcal::tools {
 namespace {
 
 using drivers::Errc;
-using drivers::MakeError;
 using drivers::PtzDriver;
 using drivers::Result;
 
+// Generated from the driver table, so it lists what the drivers really take.
 void PrintUsage() {
   std::printf(
       "usage: ptzcal ptz --driver NAME [driver options] [limits] COMMAND [ARGS]\n"
@@ -38,12 +37,10 @@ void PrintUsage() {
       "  stop | home\n\n"
       "options: --speed F (0..1], --timeout-ms N, --no-wait, --duration-ms N, --zoom-raw N,\n"
       "  --pan-min/--pan-max/--tilt-min/--tilt-max D, --zoom-min/--zoom-max Z, --max-continuous-ms N\n\n"
-      "drivers:\n");
-  for (const auto* m : PtzDriverMakers()) {
-    std::string opts;
-    for (const auto& o : m->options) opts += " --" + o;
-    for (const auto& f : m->flags) opts += " --" + f;
-    std::printf("  %-10s %s\n             %s\n", m->name.c_str(), m->summary.c_str(), opts.c_str());
+      "drivers (the options are the [ptz] keys of ptzcald.toml, with - for _):\n");
+  for (const auto* spec : drivers::PtzDriverTable()) {
+    std::printf("  %s: %s\n", spec->name.c_str(), spec->summary.c_str());
+    std::fputs(drivers::FormatOptionsHelp(drivers::PtzDriverOptions(*spec)).c_str(), stdout);
   }
 }
 
@@ -69,59 +66,57 @@ bool ParseNumber(const std::string& s, double* out) {
   return !p.GetDouble("v", out).has_value();
 }
 
+// The options of this command itself (not of a driver).
+const std::set<std::string> kCommandOptions = {"driver", "speed", "timeout-ms", "duration-ms", "zoom-raw",
+                                               "pan-min", "pan-max", "tilt-min", "tilt-max", "zoom-min",
+                                               "zoom-max", "max-continuous-ms"};
+
 int RunPtz(std::span<const std::string> args) {
-  std::set<std::string> options = {"driver", "simulate", "speed", "timeout-ms", "duration-ms", "zoom-raw",
-                                   "pan-min", "pan-max", "tilt-min", "tilt-max", "zoom-min", "zoom-max",
-                                   "max-continuous-ms"};
+  // Every driver's options as flags: booleans take no value.
+  std::set<std::string> options = kCommandOptions;
   std::set<std::string> flags = {"help", "no-wait"};
-  for (const auto* m : PtzDriverMakers()) {
-    options.insert(m->options.begin(), m->options.end());
-    flags.insert(m->flags.begin(), m->flags.end());
-  }
-  auto make_parser = [&] {
-    return ArgParser(std::vector<std::string>(flags.begin(), flags.end()),
-                     std::vector<std::string>(options.begin(), options.end()));
-  };
-  ArgParser a = make_parser();
+  for (const auto* spec : drivers::PtzDriverTable())
+    for (const auto& o : drivers::PtzDriverOptions(*spec))
+      (o.type == drivers::OptionType::kBoolean ? flags : options).insert(drivers::FlagFromKey(o.key));
+  ArgParser a(std::vector<std::string>(flags.begin(), flags.end()), std::vector<std::string>(options.begin(), options.end()));
   if (auto e = a.Parse(args)) return Usage(*e);
   if (a.Has("help")) {
     PrintUsage();
     return kExitOk;
   }
 
-  // --simulate: the built-in camera on a pty; its slave becomes --device.
-  std::unique_ptr<drivers::sim::SimDevice> simulated;
-  std::string driver_name = a.Get("driver").value_or("");
-  if (auto s = a.Get("simulate")) {
-    std::vector<std::string> extra;
-    if (*s == "pelco-d") {
-      auto dome = std::make_unique<drivers::sim::SimPelcoDDome>();
-      if (auto r = dome->Start(); !r) return Fail(r.error());
-      simulated = std::move(dome);
-      if (!a.Has("model")) extra = {"--model", "sim-dome"};
-    } else if (*s == "visca") {
-      auto cam = std::make_unique<drivers::sim::SimViscaCamera>();
-      if (auto r = cam->Start(); !r) return Fail(r.error());
-      simulated = std::move(cam);
-    } else {
-      return Usage("--simulate takes pelco-d or visca");
-    }
-    if (driver_name.empty()) driver_name = *s;
-    if (a.Has("device")) return Usage("--simulate provides the device; drop --device");
-    extra.push_back("--device");
-    extra.push_back(simulated->device_path());
-    extra.insert(extra.end(), args.begin(), args.end());
-    a = make_parser();
-    if (auto e = a.Parse(extra)) return Usage(*e);
+  // --simulate NAME implies --driver NAME.
+  std::string driver_name = a.Get("driver").value_or(a.Get("simulate").value_or(""));
+  if (driver_name.empty()) return Usage("--driver NAME is required");
+  const drivers::PtzDriverSpec* spec = drivers::FindPtzDriver(driver_name);
+  if (!spec) return Usage("unknown driver '" + driver_name + "'");
+  drivers::OptionInputs inputs;
+  std::set<std::string> own;
+  for (const auto& o : drivers::PtzDriverOptions(*spec)) {
+    const std::string flag = drivers::FlagFromKey(o.key);
+    own.insert(flag);
+    if (!a.Has(flag)) continue;
+    if (o.type == drivers::OptionType::kBoolean) inputs[o.key] = drivers::OptionInput{drivers::OptionValue(true)};
+    else inputs[o.key] = drivers::OptionInput{drivers::OptionValue(*a.Get(flag)), true};
   }
+  for (const auto& f : options)
+    if (!kCommandOptions.count(f) && !own.count(f) && a.Has(f))
+      return Usage("--" + f + " is not an option of driver '" + spec->name + "'");
+  for (const auto& f : flags)
+    if (f != "help" && f != "no-wait" && !own.count(f) && a.Has(f))
+      return Usage("--" + f + " is not an option of driver '" + spec->name + "'");
+  auto validated = drivers::ValidatePtzOptions(*spec, inputs);
+  if (auto* issues = std::get_if<drivers::OptionIssues>(&validated)) {
+    std::string why;
+    for (const auto& i : *issues) why += (why.empty() ? "" : "; ") + ("--" + drivers::FlagFromKey(i.key) + ": " + i.message);
+    return Usage(why);
+  }
+  auto backend = drivers::MakePtzBackend(*spec, std::get<drivers::OptionValues>(validated), drivers::DriverContext{});
+  if (!backend) return Fail(backend.error());
+
   const auto& pos = a.Positionals();
   if (pos.empty()) return Usage("no command");
   const std::string cmd = pos[0];
-  if (driver_name.empty()) return Usage("--driver NAME is required");
-  const PtzDriverMaker* maker = FindPtzDriverMaker(driver_name);
-  if (!maker) return Usage("unknown driver '" + driver_name + "'");
-  auto made = maker->make(a);
-  if (!made) return Fail(made.error());
 
   drivers::SoftLimits limits;
   auto range = [&](const char* lo, const char* hi, std::optional<drivers::AxisRange>* out) -> std::optional<std::string> {
@@ -140,7 +135,7 @@ int RunPtz(std::span<const std::string> args) {
   if (auto e = a.GetInt("max-continuous-ms", &max_cont)) return Usage(*e);
   limits.max_continuous_ms = static_cast<int>(max_cont);
   if (auto v = drivers::ValidateSoftLimits(limits); !v) return Fail(v.error());
-  drivers::SoftLimitedPtz ptz(std::move(*made), limits);
+  drivers::SoftLimitedPtz ptz(std::move(backend->driver), limits);
 
   double speed = 1.0;
   if (auto e = a.GetDouble("speed", &speed)) return Usage(*e);
@@ -231,7 +226,7 @@ int RunPtz(std::span<const std::string> args) {
   return kExitOk;
 }
 
-RegisterCommand register_ptz("ptz", "PTZ bring-up: status, moves, stop, home (serial, IP, --simulate)", RunPtz);
+RegisterCommand register_ptz("ptz", "PTZ bring-up: status, moves, stop, home (every driver, --simulate)", RunPtz);
 
 }  // namespace
 }  // namespace ptzcal::tools

@@ -32,3 +32,19 @@ ptzcal_add_test(daemon_fault_test
   LABELS fault
   TIMEOUT 1800)
 add_dependencies(daemon_fault_test ptzcald)
+
+# The real daemon with the CAN and V4L2 system calls behind the fakes of tests/support.
+add_executable(ptzcald_fakes ${PROJECT_SOURCE_DIR}/daemon/ptzcald/main.cpp ptzcald_fakes.cpp)
+target_compile_definitions(ptzcald_fakes PRIVATE PTZCALD_NO_MAIN)
+target_include_directories(ptzcald_fakes PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(ptzcald_fakes PRIVATE ptzcal_daemon_server ptzcal_test_support_can ptzcal_test_support_v4l2)
+ptzcal_target_options(ptzcald_fakes)
+
+# ptzcald started through its configuration file with every driver's documented [ptz] keys (the
+# examples of docs/config.md), and with devices absent.
+ptzcal_add_test(daemon_drivers_test
+  SRCS daemon_drivers_test.cpp
+  DEPS ptzcal_daemon_fixture ptzcal_drivers_sim
+  TIMEOUT 180)
+target_compile_definitions(daemon_drivers_test PRIVATE PTZCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(daemon_drivers_test ptzcald ptzcald_fakes)

@@ -29,6 +29,7 @@ int64_t NowMs() {
 }  // namespace
 
 std::string PtzcaldPath() { return std::string(PTZCAL_BINARY_DIR) + "/daemon/ptzcald/ptzcald"; }
+std::string PtzcaldFakesPath() { return std::string(PTZCAL_BINARY_DIR) + "/tests/integration/daemon/ptzcald_fakes"; }
 std::string PtzctlPath() { return std::string(PTZCAL_BINARY_DIR) + "/daemon/ptzctl/ptzctl"; }
 
 std::string MakeTempDir(const std::string& prefix) {
@@ -118,7 +119,8 @@ std::optional<nlohmann::json> JsonClient::Call(nlohmann::json request, int timeo
   }
 }
 
-DaemonProcess::DaemonProcess(std::string dir, std::string extra_toml) : dir_(std::move(dir)) {
+DaemonProcess::DaemonProcess(std::string dir, std::string extra_toml, std::string binary)
+    : dir_(std::move(dir)), binary_(binary.empty() ? PtzcaldPath() : std::move(binary)) {
   socket_ = dir_ + "/ptzcald.sock";
   state_ = dir_ + "/state";
   config_ = dir_ + "/ptzcald.toml";
@@ -137,7 +139,7 @@ bool DaemonProcess::Start(int ready_timeout_ms) {
     const int fd = open(log_.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
     dup2(fd, 2);
     dup2(fd, 1);
-    execl(PtzcaldPath().c_str(), "ptzcald", "--config", config_.c_str(), static_cast<char*>(nullptr));
+    execl(binary_.c_str(), "ptzcald", "--config", config_.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
   JsonClient c;

@@ -43,8 +43,9 @@ class JsonClient {
 
 class DaemonProcess {
  public:
-  // extra_toml is appended to a configuration that puts socket and state in `dir`.
-  DaemonProcess(std::string dir, std::string extra_toml = "");
+  // extra_toml is appended to a configuration that puts socket and state in `dir`. `binary` is the
+  // daemon to run (PtzcaldPath() when empty; PtzcaldFakesPath() for the one on device fakes).
+  DaemonProcess(std::string dir, std::string extra_toml = "", std::string binary = "");
   ~DaemonProcess();
 
   bool Start(int ready_timeout_ms = 10000);
@@ -60,12 +61,13 @@ class DaemonProcess {
   int OpenFds() const;   // entries of /proc/PID/fd
 
  private:
-  std::string dir_, socket_, state_, config_, log_;
+  std::string dir_, socket_, state_, config_, log_, binary_;
   pid_t pid_ = -1;
 };
 
 std::string MakeTempDir(const std::string& prefix);
 std::string PtzcaldPath();
+std::string PtzcaldFakesPath();  // tests/integration/daemon/ptzcald_fakes.cpp
 std::string PtzctlPath();
 
 // Runs ptzctl with args (socket set), returns exit code; stdout in *out.

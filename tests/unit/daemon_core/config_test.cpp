@@ -23,6 +23,9 @@ driver = "visca"
 device = "/dev/serial/by-id/usb-FTDI"
 baud = 9600
 address = 1
+[frames]
+source = "v4l2"
+device = "/dev/video0"
 [limits]
 pan_min_deg = -90
 pan_max_deg = 90.5
@@ -35,8 +38,10 @@ action = "recalibrate"
   ASSERT_TRUE(c) << c.error();
   EXPECT_EQ(c->daemon.socket_path, "/tmp/x.sock");
   EXPECT_EQ(c->ptz.driver, "visca");
-  EXPECT_EQ(c->ptz.options.at("baud"), "9600");
-  EXPECT_EQ(c->ptz.options.at("device"), "/dev/serial/by-id/usb-FTDI");
+  EXPECT_EQ(c->ptz.options.Integer("baud"), 9600);
+  EXPECT_EQ(c->ptz.options.String("device"), "/dev/serial/by-id/usb-FTDI");
+  EXPECT_EQ(c->ptz.options.String("framing"), "8N1");  // the driver table's default, filled in
+  EXPECT_EQ(c->frames.options.String("device"), "/dev/video0");
   EXPECT_DOUBLE_EQ(c->limits.pan_max_deg, 90.5);
   ASSERT_EQ(c->recalibration.zoom_settings.size(), 4u);
   EXPECT_EQ(c->recalibration.distortion, "piecewise");
