@@ -44,6 +44,7 @@ if(PTZCAL_BUILD_BENCH)
 endif()
 
 # Every target includes from the project root: #include "calib/core/camera_model.h".
+ptzcal_add_subdirectories(base)
 ptzcal_add_subdirectories(calib)
 ptzcal_add_subdirectories(drivers)
 ptzcal_add_subdirectories(daemon)

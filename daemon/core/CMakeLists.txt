@@ -1,7 +1,7 @@
-# What ptzcald and ptzctl share: the protocol codec, logging, the calibration record.
+# What ptzcald and ptzctl share: the protocol codec, the calibration record (and the base logger).
 ptzcal_add_library(ptzcal_daemon_core
-  SRCS log.cpp protocol.cpp calibration_record.cpp
-  DEPS nlohmann_json::nlohmann_json ptzcal_calib_core)
+  SRCS protocol.cpp calibration_record.cpp
+  DEPS nlohmann_json::nlohmann_json ptzcal_calib_core ptzcal_base)
 
 # ptzcald's configuration, validated against the driver table (so ptzctl does not link drivers).
 ptzcal_add_library(ptzcal_daemon_config

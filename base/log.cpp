@@ -1,17 +1,18 @@
-#include "daemon/core/log.h"
+#include "base/log.h"
 
 #include <cstdio>
 #include <cstdlib>
 #include <mutex>
 #include <vector>
 
-namespace ptzcal::daemon {
+namespace ptzcal {
 namespace {
 
 struct Registry {
   std::mutex mutex;
   std::vector<LogCategory*> categories;
   bool prefix_priority = true;
+  LogSink* sink = nullptr;  // nullptr: stderr
   std::string pending_spec;  // PTZCAL_LOG_LEVELS, applied to categories as they register
 };
 
@@ -117,11 +118,33 @@ void SetLogPriorityPrefix(bool prefix_priority) {
   r.prefix_priority = prefix_priority;
 }
 
+void SetLogSink(LogSink* sink) {
+  Registry& r = GetRegistry();
+  std::lock_guard lock(r.mutex);
+  r.sink = sink;
+}
+
+std::string HexBytes(std::span<const uint8_t> bytes) {
+  static constexpr char kHex[] = "0123456789ABCDEF";
+  std::string s;
+  s.reserve(bytes.size() * 3);
+  for (size_t i = 0; i < bytes.size(); ++i) {
+    if (i > 0) s.push_back(' ');
+    s.push_back(kHex[bytes[i] >> 4]);
+    s.push_back(kHex[bytes[i] & 0xF]);
+  }
+  return s;
+}
+
 void WriteLogLine(const LogCategory& category, LogLevel level, const std::string& text) {
   Registry& r = GetRegistry();
   std::string line;
   {
     std::lock_guard lock(r.mutex);
+    if (r.sink) {
+      r.sink->Write(category, level, text);
+      return;
+    }
     // Built with append(): GCC 12 warns falsely (-Wrestrict, PR 105329) on "<" + to_string().
     if (r.prefix_priority) {
       line.push_back('<');
@@ -140,4 +163,4 @@ void WriteLogLine(const LogCategory& category, LogLevel level, const std::string
   std::fwrite(line.data(), 1, line.size(), stderr);
 }
 
-}  // namespace ptzcal::daemon
+}  // namespace ptzcal
