@@ -1,8 +1,8 @@
-// The daemon's names for the base logger (base/log.h), which lives under the drivers so that
+// The daemon's names for the base logger (drivers/common/log.h), which lives under the drivers so that
 // they can log too.
 #pragma once
 
-#include "base/log.h"
+#include "drivers/common/log.h"
 
 namespace ptzcal::daemon {
 

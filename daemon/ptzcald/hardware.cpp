@@ -1,5 +1,7 @@
 #include "daemon/ptzcald/hardware.h"
 
+#include <array>
+
 #include "drivers/registry/registry.h"
 #include "drivers/sim/sim_device.h"
 
@@ -18,11 +20,21 @@ drivers::SyntheticCamera MockCameraFromConfig(const MockSection& m) {
   c.image_size = {m.width, m.height};
   c.focal_wide_px = m.focal_wide_px;
   c.focal_tele_px = m.focal_tele_px;
+  c.zoom_focal_table = m.zoom_focal_table;
   c.cx = m.cx;
   c.cy = m.cy;
+  c.principal_point_shift_px = m.principal_point_shift_px;
   c.distortion.model = *calib::ParseDistortionModel(m.distortion);
   for (size_t i = 0; i < m.distortion_coeffs.size() && i < c.distortion.coeffs.size(); ++i)
     c.distortion.coeffs[i] = m.distortion_coeffs[i];
+  if (!m.distortion_tele_coeffs.empty()) {
+    std::array<double, calib::kMaxDistortionCoeffs> tele = c.distortion.coeffs;
+    for (size_t i = 0; i < m.distortion_tele_coeffs.size() && i < tele.size(); ++i) tele[i] = m.distortion_tele_coeffs[i];
+    c.distortion_tele_coeffs = tele;
+  }
+  c.collimation_deg = m.collimation_deg;
+  c.trunnion_deg = m.trunnion_deg;
+  c.camera_roll_deg = m.camera_roll_deg;
   c.noise_sigma = m.noise_sigma;
   c.scene_seed = m.seed;
   c.panorama_width = m.panorama_width;
@@ -35,6 +47,9 @@ drivers::MockPtzOptions MockHeadFromConfig(const MockSection& m) {
   o.zoom_raw_max = m.zoom_raw_max;
   o.pan_encoder_scale = m.pan_encoder_scale;
   o.tilt_encoder_scale = m.tilt_encoder_scale;
+  o.tilt_encoder_offset_deg = m.tilt_encoder_offset_deg;
+  o.position_latency_ms = m.position_latency_ms;
+  o.backlash_deg = m.backlash_deg;
   return o;
 }
 

@@ -3,7 +3,7 @@
 # (drivers/registry), the same table ptzcald reads its [ptz] section with.
 file(GLOB PTZCAL_COMMAND_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM PTZCAL_COMMAND_SRCS ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
-set(PTZCAL_TOOL_DEPS ptzcal_calib_core ptzcal_drivers_registry nlohmann_json::nlohmann_json)
+set(PTZCAL_TOOL_DEPS ptzcal_calib_core ptzcal_drivers_registry nlohmann_json::nlohmann_json ptzcal_version)
 foreach(lib IN ITEMS ptzcal_calib_geometry ptzcal_calib_pantilt ptzcal_calib_bundle ptzcal_calib_io
                      ptzcal_calib_selfcal ptzcal_calib_target ptzcal_calib_synthetic ptzcal_calib_vision
                      ptzcal_calib_imagecal ptzcal_calib_mosaic

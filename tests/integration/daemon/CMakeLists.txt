@@ -37,7 +37,7 @@ add_dependencies(daemon_fault_test ptzcald)
 add_executable(ptzcald_fakes ${PROJECT_SOURCE_DIR}/daemon/ptzcald/main.cpp ptzcald_fakes.cpp)
 target_compile_definitions(ptzcald_fakes PRIVATE PTZCALD_NO_MAIN)
 target_include_directories(ptzcald_fakes PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(ptzcald_fakes PRIVATE ptzcal_daemon_server ptzcal_test_support_can ptzcal_test_support_v4l2)
+target_link_libraries(ptzcald_fakes PRIVATE ptzcal_daemon_server ptzcal_version ptzcal_test_support_can ptzcal_test_support_v4l2)
 ptzcal_target_options(ptzcald_fakes)
 
 # ptzcald started through its configuration file with every driver's documented [ptz] keys (the

@@ -172,8 +172,8 @@ TEST(ConfigDrivers, DocumentationTablesAreTheDriverTable) {
 // The example configuration installed with the unit is valid, and carries a template for every
 // driver ("# template: NAME" ... up to the next blank line, commented out), each valid alone.
 TEST(ConfigDrivers, SystemdExampleHasAValidTemplateForEveryDriver) {
-  const std::string example = ReadSource("systemd/ptzcald.toml.example");
-  auto whole = ParseConfig(example, "ptzcald.toml.example");
+  const std::string example = ReadSource("systemd/ptzcald.toml");
+  auto whole = ParseConfig(example, "ptzcald.toml");
   ASSERT_TRUE(whole) << whole.error();
   for (const auto* spec : drivers::PtzDriverTable()) {
     const std::string marker = "# template: " + spec->name + "\n";

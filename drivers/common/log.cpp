@@ -1,4 +1,4 @@
-#include "base/log.h"
+#include "drivers/common/log.h"
 
 #include <cstdio>
 #include <cstdlib>
