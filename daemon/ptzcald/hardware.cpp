@@ -1,7 +1,10 @@
 #include "daemon/ptzcald/hardware.h"
 
 #include <array>
+#include <cstdio>
+#include <cstdlib>
 
+#include "calib/io/atomic_file.h"
 #include "drivers/registry/registry.h"
 #include "drivers/sim/sim_device.h"
 
@@ -14,6 +17,45 @@ Hardware::~Hardware() {
 }
 Hardware::Hardware(Hardware&&) noexcept = default;
 Hardware& Hardware::operator=(Hardware&&) noexcept = default;
+
+namespace {
+
+// For the integration tests only (PTZCAL_MOCK_TRUTH_FILE): each time the daemon reads the
+// position of a head whose true pose is known (the mock), the head's true pose (the output side of
+// its axes) is written to that file, so that a test can check where the camera really points
+// against the mock's hidden camera, never against the daemon's own model. The daemon itself never
+// reads it.
+class TruthRecordingPtz final : public drivers::PtzDriver {
+ public:
+  TruthRecordingPtz(std::unique_ptr<drivers::PtzDriver> mock, drivers::TruePoseFn true_pose, std::string path)
+      : mock_(std::move(mock)), true_pose_(std::move(true_pose)), path_(std::move(path)) {}
+  std::string Name() const override { return mock_->Name(); }
+  drivers::Result<void> Open() override { return mock_->Open(); }
+  void Close() override { mock_->Close(); }
+  bool IsOpen() const override { return mock_->IsOpen(); }
+  drivers::PtzCapabilities Capabilities() const override { return mock_->Capabilities(); }
+  drivers::Result<void> MoveAbsolute(const drivers::AbsoluteMove& m) override { return mock_->MoveAbsolute(m); }
+  drivers::Result<void> MoveRelative(const drivers::RelativeMove& m) override { return mock_->MoveRelative(m); }
+  drivers::Result<void> MoveContinuous(const drivers::ContinuousMove& m) override { return mock_->MoveContinuous(m); }
+  drivers::Result<void> Stop() override { return mock_->Stop(); }
+  drivers::Result<void> Home() override { return mock_->Home(); }
+  drivers::Result<void> WaitIdle(int timeout_ms) override { return mock_->WaitIdle(timeout_ms); }
+  drivers::Result<drivers::PtzPosition> Position() override {
+    auto p = mock_->Position();
+    const drivers::TruePose t = true_pose_();
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "{\"pan_deg\": %.12g, \"tilt_deg\": %.12g, \"zoom\": %.12g}\n", t.pan_deg, t.tilt_deg, t.zoom);
+    (void)calib::io::WriteFileAtomic(path_, buf);
+    return p;
+  }
+
+ private:
+  std::unique_ptr<drivers::PtzDriver> mock_;
+  drivers::TruePoseFn true_pose_;
+  std::string path_;
+};
+
+}  // namespace
 
 drivers::SyntheticCamera MockCameraFromConfig(const MockSection& m) {
   drivers::SyntheticCamera c;
@@ -86,6 +128,9 @@ drivers::Result<Hardware> MakeHardware(const Config& config, const HardwareConte
   auto frames = drivers::MakeFrameSource(*source, config.frames.options, dc, backend->true_pose);
   if (!frames) return std::unexpected(frames.error());
   if (source->needs_true_pose) hw.mock_truth = mock_camera;
+  if (const char* truth = std::getenv("PTZCAL_MOCK_TRUTH_FILE");
+      truth && *truth && config.ptz.driver == "mock" && backend->true_pose)
+    backend->driver = std::make_unique<TruthRecordingPtz>(std::move(backend->driver), backend->true_pose, truth);
 
   hw.simulated = std::move(backend->simulated);
   auto limited = std::make_unique<drivers::SoftLimitedPtz>(std::move(backend->driver), limits);

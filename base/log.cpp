@@ -1,4 +1,4 @@
-#include "drivers/common/log.h"
+#include "base/log.h"
 
 #include <cstdio>
 #include <cstdlib>
