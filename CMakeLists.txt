@@ -62,6 +62,7 @@ target_include_directories(ptzcal_version INTERFACE ${PROJECT_BINARY_DIR}/genera
 # each layer through an include root of its own, so that the include paths enforce the layering:
 # calib (math) sees only calib/, drivers see drivers/ and calib/, the daemon sees daemon/, drivers/
 # and calib/ but not tools/ (cmake/PtzcalHelpers.cmake, ptzcal_layer_include_dir).
+ptzcal_add_subdirectories(base)
 ptzcal_add_subdirectories(calib)
 ptzcal_add_subdirectories(drivers)
 ptzcal_add_subdirectories(daemon)
