@@ -98,6 +98,16 @@ std::vector<PlannedPose> PlanPoses(double pan_deg, double tilt_deg, double focal
 JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, const SolveFn& solve,
                             const std::atomic<bool>& cancel, const EmitFn& emit) {
   JobOutcome out;
+  // Where the wall time goes: the head moving (command to idle, which is the pure motion time of
+  // the plan), settling, grabbing, the bootstrap's measurements, the solves.
+  using SteadyClock = std::chrono::steady_clock;
+  const auto job_start = SteadyClock::now();
+  double motion_s = 0, settle_s = 0, grab_s = 0, measure_s = 0, solve_s = 0;
+  auto since = [](SteadyClock::time_point t0) { return std::chrono::duration<double>(SteadyClock::now() - t0).count(); };
+  auto record_timing = [&] {
+    out.timing = {{"wall_s", since(job_start)}, {"motion_s", motion_s}, {"settle_s", settle_s},
+                  {"grab_s", grab_s},           {"measure_s", measure_s}, {"solve_s", solve_s}};
+  };
   const Config& cfg = request.config;
   auto progress = [&](const std::string& stage, int step, int total, nlohmann::json extra = nlohmann::json::object()) {
     extra["job"] = request.id;
@@ -107,6 +117,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     emit(std::move(extra));
   };
   auto fail = [&](std::string why) {
+    record_timing();
     out.state = cancel ? JobOutcome::State::kCancelled : JobOutcome::State::kFailed;
     out.error = cancel ? "cancelled" : std::move(why);
     return out;
@@ -160,12 +171,20 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(plan.settle_timeout_ms);
     auto now = position();
     if (!now) return std::unexpected(now.error());
+    const auto t_motion = SteadyClock::now();
     if (auto pre = PrePosition(*now, m, approach)) {
       if (auto r = command(*pre); !r) return std::unexpected(r.error());
       if (auto w = wait_idle(deadline, honour_cancel); !w) return std::unexpected(w.error());
     }
     if (auto r = command(m); !r) return std::unexpected(r.error());
     if (auto w = wait_idle(deadline, honour_cancel); !w) return std::unexpected(w.error());
+    motion_s += since(t_motion);
+    const auto t_settle = SteadyClock::now();
+    struct AddOnExit {
+      double* sum;
+      std::function<double()> elapsed;
+      ~AddOnExit() { *sum += elapsed(); }
+    } add_settle{&settle_s, [&] { return since(t_settle); }};
     SettleTracker settle(plan.settle_interval_ms, caps.pan_step_deg, caps.tilt_step_deg);
     const auto poll = std::chrono::milliseconds(std::clamp(plan.settle_interval_ms / 5, 10, 50));
     for (;;) {
@@ -199,6 +218,12 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
   };
 
   auto grab = [&]() -> std::expected<drivers::Frame, std::string> {
+    const auto t0 = SteadyClock::now();
+    struct AddOnExit {
+      double* sum;
+      SteadyClock::time_point t0;
+      ~AddOnExit() { *sum += std::chrono::duration<double>(SteadyClock::now() - t0).count(); }
+    } add{&grab_s, t0};
     const int timeout = cfg.frames.grab_timeout_ms;
     auto f = Await(worker.Call([timeout](Devices& d) -> drivers::Result<drivers::Frame> {
                      if (!d.frames) return drivers::MakeError(drivers::Errc::kNotOpen, "no frame source");
@@ -212,7 +237,9 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     return std::move(**f);
   };
   auto features_of = [&](const cv::Mat& grey) -> std::expected<calib::vision::Features, std::string> {
+    const auto t0 = SteadyClock::now();
     auto f = BootstrapFeatures(grey);
+    measure_s += since(t0);
     if (!f) return std::unexpected("features: " + f.error().ToString());
     return std::move(*f);
   };
@@ -294,7 +321,9 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         auto feats = features_of(f->grey);
         if (!feats) return abort(where + ": " + feats.error());
         const calib::ImageSize size{f->grey.cols, f->grey.rows};
+        const auto t_measure = SteadyClock::now();
         const ZoomStepMeasurement m = MeasureZoomStep(cur_features, *feats, size, cur_k, cur_d);
+        measure_s += since(t_measure);
         progress("zoom-step", ++steps, 0,
                  tagged({{"from", z_cur}, {"to", target}, {"registered", m.registered}, {"focal_ratio", m.focal_ratio},
                          {"reason", m.reason}}));
@@ -351,8 +380,10 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         if (!f) return std::unexpected(f.error());
         auto feats = features_of(f->grey);
         if (!feats) return std::unexpected(feats.error());
+        const auto t_measure = SteadyClock::now();
         const ProbeMeasurement pm = MeasureProbe(ref_features, *feats, input.image_size, principal_point, ref_pose.pan_deg,
                                                  ref_pose.tilt_deg, at->pan_deg, at->tilt_deg);
+        measure_s += since(t_measure);
         nlohmann::json ev = tagged({{"axis", pan_axis ? "pan" : "tilt"}, {"angle_deg", sign * d}, {"registered", pm.registered},
                                     {"motion_fraction", pm.motion_fraction}});
         if (pm.focal_px) ev["focal_px"] = *pm.focal_px;
@@ -420,9 +451,11 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       if (!frame) return abort(where + ": " + frame.error());
       input.frames.push_back({frame->grey, at->pan_deg, at->tilt_deg, at->zoom, at->zoom_raw});
     }
+    const auto t_solve = SteadyClock::now();
     auto solved = solve(input, plan, cancel, [&](const std::string& stage, int step, int total_steps) {
       progress(stage, step, total_steps, tag);
     });
+    solve_s += since(t_solve);
     if (!solved) return abort(where + ": " + solved.error());
     // Validation before anything is committed.
     ZoomCalibration z = *solved;
@@ -463,6 +496,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
   progress("return", 1, 1);
   return_home();
   if (cancel) return fail("cancelled");
+  record_timing();
   out.state = JobOutcome::State::kDone;
   return out;
 }

@@ -78,6 +78,9 @@ struct JobOutcome {
   std::string error;
   std::vector<ZoomCalibration> zooms;  // on kDone
   std::optional<HeadRecord> head;      // on kDone, when the frames carried reported angles
+  // Seconds: wall_s, and in it motion_s (the head moving: the plan's pure motion time), settle_s,
+  // grab_s, measure_s (the bootstrap's features and registrations), solve_s.
+  nlohmann::json timing = nlohmann::json::object();
   calib::ImageSize image_size;
 };
 
