@@ -1,0 +1,87 @@
+// A recalibration's wall time beside the head's pure motion time through the same plan, for 1 and
+// 8 zoom settings on the mock camera; target: wall time at most 1.2x the motion time. The job
+// measures the motion itself (command to idle of every move it makes, pre-positions included:
+// what the head would take to run the plan with nothing else to do) and reports it with the rest
+// of its time (settling, grabbing, the bootstrap's measurements, the solves) in its final JOB
+// event. A harness that prints a table; build ptzcald first.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "tests/integration/daemon/daemon_fixture.h"
+
+namespace {
+
+using nlohmann::json;
+using ptzcal::testing::DaemonProcess;
+using ptzcal::testing::JsonClient;
+
+struct Run {
+  bool ok = false;
+  std::string error;
+  json timing;
+  double client_wall_s = 0;
+};
+
+Run Recalibrate(JsonClient& c, const std::vector<double>& zooms) {
+  Run run;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = c.Call({{"command", "recalibrate"}, {"zooms", zooms}});
+  if (!r || (*r)["class"] != "REPLY") {
+    run.error = r ? r->dump() : "no reply";
+    return run;
+  }
+  for (;;) {
+    auto e = c.Next(1800000);
+    if (!e) {
+      run.error = "no JOB event within 30 min";
+      return run;
+    }
+    if ((*e)["class"] == "JOB" && (*e)["state"] != "running") {
+      run.client_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      run.ok = (*e)["state"] == "done";
+      run.error = e->value("error", "");
+      run.timing = e->value("timing", json::object());
+      return run;
+    }
+  }
+}
+
+}  // namespace
+
+int main() {
+  const std::string dir = ptzcal::testing::MakeTempDir("ptzcald-recal-bench-");
+  DaemonProcess d(dir, "[monitor]\nenabled = false\n");
+  if (!d.Start()) {
+    std::fprintf(stderr, "ptzcald did not start:\n%s\n", d.log().c_str());
+    return 1;
+  }
+  JsonClient c;
+  if (!c.Connect(d.socket_path())) return 1;
+  std::vector<double> eight;
+  for (int i = 0; i < 8; ++i) eight.push_back(i / 7.0);
+  const std::vector<std::pair<const char*, std::vector<double>>> cases = {{"1 zoom setting", {0.0}}, {"8 zoom settings", eight}};
+
+  std::printf("recalibration on the mock camera (640x480, 9 poses per zoom, default [recalibration])\n");
+  std::printf("%-16s %8s %8s %7s %8s %8s %9s %8s   target\n", "case", "wall s", "motion s", "ratio", "settle s", "grab s",
+              "measure s", "solve s");
+  bool all_ok = true;
+  for (const auto& [name, zooms] : cases) {
+    const Run r = Recalibrate(c, zooms);
+    if (!r.ok) {
+      std::printf("%-16s failed: %s\n", name, r.error.c_str());
+      all_ok = false;
+      continue;
+    }
+    const double wall = r.timing.value("wall_s", r.client_wall_s);
+    const double motion = r.timing.value("motion_s", 0.0);
+    std::printf("%-16s %8.1f %8.1f %6.2fx %8.1f %8.1f %9.1f %8.1f   <= 1.2x\n", name, wall, motion,
+                motion > 0 ? wall / motion : 0.0, r.timing.value("settle_s", 0.0), r.timing.value("grab_s", 0.0),
+                r.timing.value("measure_s", 0.0), r.timing.value("solve_s", 0.0));
+  }
+  d.Stop();
+  std::filesystem::remove_all(dir);
+  return all_ok ? 0 : 1;
+}
