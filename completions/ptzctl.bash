@@ -3,7 +3,7 @@ _ptzctl() {
     local cur prev words cword
     _init_completion || return
 
-    local commands="status position move stop recalibrate cancel calibration export metrics
+    local commands="status position move center project stop recalibrate cancel calibration export metrics
         subscribe reload log-level"
     case $prev in
         --socket) _filedir; return ;;
@@ -33,6 +33,7 @@ _ptzctl() {
     fi
     case $cmd in
         move) COMPREPLY=($(compgen -W "--relative --pan --tilt --zoom --zoom-raw --speed --wait" -- "$cur")) ;;
+        center) COMPREPLY=($(compgen -W "--wait" -- "$cur")) ;;
         recalibrate) COMPREPLY=($(compgen -W "--zoom --wait" -- "$cur")) ;;
         calibration) COMPREPLY=($(compgen -W "--zoom --zoom-raw --history" -- "$cur")) ;;
         export) COMPREPLY=($(compgen -W "--format --zoom-raw -o" -- "$cur")) ;;

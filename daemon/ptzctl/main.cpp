@@ -135,6 +135,8 @@ void PrintUsage() {
                "  status                          daemon, devices, job and calibration summary\n"
                "  position                        where the head is\n"
                "  move [--relative] [--pan DEG] [--tilt DEG] [--zoom Z] [--zoom-raw N] [--speed S] [--wait]\n"
+               "  center U V [--wait]             bring what the pixel (U, V) shows to the principal point\n"
+               "  project PAN TILT                where that reported pose's optical axis appears in the view\n"
                "  stop                            stop the head (and cancel a running job)\n"
                "  recalibrate [--zoom Z ...] [--wait]   start a job; --wait shows its progress\n"
                "  cancel [JOB]                    cancel the running job\n"
@@ -280,6 +282,30 @@ int main(int argc, char** argv) {
         return kUsage;
       }
     }
+    if (req.value("wait", false)) opt.timeout_ms = std::max(opt.timeout_ms, 120000);
+  } else if (cmd == "center" || cmd == "project") {
+    // Two positional numbers (a pixel, or a reported pose), then for center only --wait.
+    const char* k0 = cmd == "center" ? "u" : "pan_deg";
+    const char* k1 = cmd == "center" ? "v" : "tilt_deg";
+    std::vector<double> values;
+    for (const std::string& a : rest) {
+      if (cmd == "center" && a == "--wait") {
+        req["wait"] = true;
+        continue;
+      }
+      auto d = ParseNumber(a);
+      if (!d || values.size() == 2) {
+        std::fprintf(stderr, "ptzctl %s: unexpected argument '%s'\n", cmd.c_str(), a.c_str());
+        return kUsage;
+      }
+      values.push_back(*d);
+    }
+    if (values.size() != 2) {
+      std::fprintf(stderr, "ptzctl %s: needs %s\n", cmd.c_str(), cmd == "center" ? "U V" : "PAN TILT");
+      return kUsage;
+    }
+    req[k0] = values[0];
+    req[k1] = values[1];
     if (req.value("wait", false)) opt.timeout_ms = std::max(opt.timeout_ms, 120000);
   } else if (cmd == "recalibrate") {
     json zooms = json::array();

@@ -49,6 +49,16 @@ Under socket activation the first command starts the daemon.
 	zoom normalised, 0 wide and 1 tele. A move outside the configured limits is refused
 	before anything is sent to the head (exit status 5).
 
+*center* _U_ _V_ [*--wait*]
+	Turn the head so that what the distorted pixel (_U_, _V_) of the current view shows
+	comes to the principal point, through the committed calibration and the head's
+	geometry. A target outside the limits is refused before anything is sent (exit
+	status 5). With *--wait*, reply once the head has settled there.
+
+*project* _PAN_ _TILT_
+	Where the optical axis of that reported pose appears in the current view, or null
+	when outside it.
+
 *stop*
 	Stop the head, and cancel a running job.
 
