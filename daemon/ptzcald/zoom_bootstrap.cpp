@@ -148,7 +148,14 @@ ZoomStepMeasurement MeasureZoomStep(const v::Features& from, const v::Features& 
   }
   m.registered = true;
   m.focal_ratio = s;
-  m.principal_point = t + s * Eigen::Vector2d(from_intrinsics.cx, from_intrinsics.cy);
+  // The zoom centre, the fixed point of x -> s x + t, is the principal point (exactly when it does
+  // not move with zoom; a lens whose centre drifts by d between the settings puts it d / (s - 1)
+  // the other way). It is measured independently of the earlier setting's principal point, whose
+  // error t + s c0 would multiply by s. A step too small to zoom measurably keeps c0.
+  if (std::abs(s - 1.0) > 0.02)
+    m.principal_point = t / (1.0 - s);
+  else
+    m.principal_point = t + s * Eigen::Vector2d(from_intrinsics.cx, from_intrinsics.cy);
   return m;
 }
 

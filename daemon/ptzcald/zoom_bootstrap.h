@@ -5,9 +5,9 @@
 //    predict for a unit focal length, is the focal length ("image shift over reported angle",
 //    which is what pins the focal length at narrow fields); Kim & Hong's closed form (Section 2.3,
 //    eqs 12-15, calib/pantilt/pan_tilt_closed_form.h) on the same matches is reported beside it;
-//  - a zoom step: two frames at the same pose and different zoom; the pure-zoom homography
-//    x1 = s (x0 - c0) + c1 gives the focal ratio s and, from the earlier setting's principal point
-//    c0, the new one c1 (Kim & Hong Section 2.2: with zero rotation only the ratio is observable).
+//  - a zoom step: two frames at the same pose and different zoom; the pure-zoom fit x1 = s x0 + t
+//    gives the focal ratio s and the zoom centre t / (1 - s), its fixed point, which is the
+//    principal point (Kim & Hong Section 2.2: with zero rotation only the ratio is observable).
 #pragma once
 
 #include <Eigen/Core>
@@ -47,7 +47,7 @@ struct ZoomStepMeasurement {
   std::string reason;
   int inliers = 0;
   double focal_ratio = 1.0;                                    // f(to) / f(from)
-  Eigen::Vector2d principal_point = Eigen::Vector2d::Zero();   // of `to`, pixels
+  Eigen::Vector2d principal_point = Eigen::Vector2d::Zero();   // the zoom centre, pixels
   double rms_px = 0.0;                                          // of the pure-zoom fit
 };
 

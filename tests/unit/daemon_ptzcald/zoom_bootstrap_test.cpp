@@ -44,21 +44,25 @@ class Bootstrap : public ::testing::Test {
 };
 v::FrameRenderer* Bootstrap::renderer_ = nullptr;
 
-TEST_F(Bootstrap, PureZoomGivesTheRatioAndTheShiftedPrincipalPoint) {
+TEST_F(Bootstrap, PureZoomGivesTheRatioAndTheZoomCentre) {
   calib::Distortion d;
   d.model = calib::DistortionModel::kPoly;
   d.coeffs[0] = -0.08;
   const calib::Intrinsics k0 = calib::Intrinsics::SquarePixels(700.0, 322.0, 238.0);
-  const calib::Intrinsics k1 = calib::Intrinsics::SquarePixels(1100.0, 324.0, 236.5);
+  // The zoom centre is the principal point, measured without the first setting's (given wrong).
+  const calib::Intrinsics k1 = calib::Intrinsics::SquarePixels(1100.0, 322.0, 238.0);
+  calib::Intrinsics k0_wrong = k0;
+  k0_wrong.cx += 6;
+  k0_wrong.cy -= 5;
   calib::Distortion d1 = d;
   d1.coeffs[0] = -0.05;
   const v::Features a = Render(k0, d, 0, 0, 0);
   const v::Features b = Render(k1, d1, 0, 0, 1);
-  const ZoomStepMeasurement m = MeasureZoomStep(a, b, {640, 480}, k0, d);
+  const ZoomStepMeasurement m = MeasureZoomStep(a, b, {640, 480}, k0_wrong, d);
   ASSERT_TRUE(m.registered) << m.reason;
   EXPECT_NEAR(m.focal_ratio, 1100.0 / 700.0, 0.01 * 1100.0 / 700.0);
-  EXPECT_NEAR(m.principal_point.x(), 324.0, 1.5);
-  EXPECT_NEAR(m.principal_point.y(), 236.5, 1.5);
+  EXPECT_NEAR(m.principal_point.x(), 322.0, 1.5);
+  EXPECT_NEAR(m.principal_point.y(), 238.0, 1.5);
 }
 
 TEST_F(Bootstrap, AZoomStepTooLargeToMatchIsReportedNotGuessed) {
