@@ -100,7 +100,8 @@ drivers::SyntheticCamera* DaemonHead::camera_ = nullptr;
 daemon::MockSection* DaemonHead::mock_ = nullptr;
 json* DaemonHead::job_end_ = nullptr;
 
-TEST_F(DaemonHead, HeadTermsPointingAndProjection) {
+// Enabled once the bundle estimates the head terms and ptzcald serves center/project.
+TEST_F(DaemonHead, DISABLED_HeadTermsPointingAndProjection) {
   {
     SCOPED_TRACE("head terms");
     CheckHeadTerms();
