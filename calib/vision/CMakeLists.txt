@@ -5,7 +5,7 @@
 # and nothing else of the front end, so the drivers, and the sanitizer build of their tests, do
 # not compile the feature and homography code.
 ptzcal_add_library(ptzcal_calib_render
-  SRCS undistort.cpp frame_renderer.cpp
+  SRCS undistort.cpp frame_renderer.cpp procedural_sky.cpp
   DEPS ptzcal_calib_core opencv_core opencv_imgproc opencv_imgcodecs)
 set(PTZCAL_VISION_SRCS
   features.cpp

@@ -83,7 +83,7 @@ void ReloadConfiguration(ServerState& s, const Call& call) {
   const Config& now = s.options.config;
   std::vector<std::string> restart;
   if (cfg->ptz.driver != now.ptz.driver || cfg->ptz.options != now.ptz.options) restart.push_back("ptz");
-  if (cfg->frames.source != now.frames.source || cfg->frames.device != now.frames.device) restart.push_back("frames");
+  if (cfg->frames.source != now.frames.source || cfg->frames.options != now.frames.options) restart.push_back("frames");
   if (cfg->daemon.socket_path != now.daemon.socket_path) restart.push_back("daemon.socket");
   if (cfg->daemon.state_directory != now.daemon.state_directory) restart.push_back("daemon.state_directory");
   const LimitsSection &a = cfg->limits, &b = now.limits;
