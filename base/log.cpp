@@ -136,13 +136,43 @@ std::string HexBytes(std::span<const uint8_t> bytes) {
   return s;
 }
 
-void WriteLogLine(const LogCategory& category, LogLevel level, const std::string& text) {
+namespace {
+
+struct ThreadLogContext {
+  int64_t job = 0;
+  std::string device;
+};
+
+ThreadLogContext& ThisThreadContext() {
+  thread_local ThreadLogContext context;
+  return context;
+}
+
+}  // namespace
+
+ScopedLogContext::ScopedLogContext(int64_t job, std::string device) {
+  ThreadLogContext& c = ThisThreadContext();
+  saved_job_ = c.job;
+  saved_device_ = c.device;
+  if (job != 0) c.job = job;
+  if (!device.empty()) c.device = std::move(device);
+}
+
+ScopedLogContext::~ScopedLogContext() {
+  ThreadLogContext& c = ThisThreadContext();
+  c.job = saved_job_;
+  c.device = std::move(saved_device_);
+}
+
+void WriteLogLine(const LogCategory& category, LogLevel level, const std::string& text,
+                  const std::source_location& where) {
   Registry& r = GetRegistry();
   std::string line;
   {
     std::lock_guard lock(r.mutex);
     if (r.sink) {
-      r.sink->Write(category, level, text);
+      const ThreadLogContext& c = ThisThreadContext();
+      r.sink->WriteRecord(LogRecord{category, level, text, where, c.job, c.device});
       return;
     }
     // Built with append(): GCC 12 warns falsely (-Wrestrict, PR 105329) on "<" + to_string().

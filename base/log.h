@@ -13,6 +13,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <source_location>
 #include <span>
 #include <sstream>
 #include <string>
@@ -38,12 +39,40 @@ class LogCategory {
   std::atomic<LogLevel> level_;
 };
 
+// One finished message with what a structured sink (the journal) keeps beside the text: where
+// it was logged, and the job and the device the logging thread works for (ScopedLogContext).
+struct LogRecord {
+  const LogCategory& category;
+  LogLevel level;
+  std::string_view text;           // no trailing newline
+  std::source_location where;      // line() == 0 when unknown
+  int64_t job = 0;                 // the recalibration job, 0 for none
+  std::string_view device;         // e.g. "visca[/dev/ttyUSB0#1]", empty for none
+};
+
 // Where finished lines go. Write is called once per line, from any thread, never concurrently
-// (the logger serialises calls); `text` has no trailing newline.
+// (the logger serialises calls); `text` has no trailing newline. A sink that keeps structure
+// overrides WriteRecord, which receives every message; the default passes the text to Write.
 class LogSink {
  public:
   virtual ~LogSink() = default;
   virtual void Write(const LogCategory& category, LogLevel level, std::string_view text) = 0;
+  virtual void WriteRecord(const LogRecord& record) { Write(record.category, record.level, record.text); }
+};
+
+// The job and device the calling thread works for, added to every message it logs while the
+// object lives (the job thread names its job, the device thread its head). Scopes nest: an inner
+// one with job 0 or an empty device keeps the outer one's value.
+class ScopedLogContext {
+ public:
+  ScopedLogContext(int64_t job, std::string device);
+  ~ScopedLogContext();
+  ScopedLogContext(const ScopedLogContext&) = delete;
+  ScopedLogContext& operator=(const ScopedLogContext&) = delete;
+
+ private:
+  int64_t saved_job_;
+  std::string saved_device_;
 };
 
 // Replaces the sink (nullptr: back to stderr). The sink must outlive its use.
@@ -59,20 +88,25 @@ bool SetLogLevel(std::string_view category, LogLevel level);
 // terminal) the "<N>" prefix is replaced by a severity word.
 void SetLogPriorityPrefix(bool prefix_priority);
 
-void WriteLogLine(const LogCategory& category, LogLevel level, const std::string& text);
+void WriteLogLine(const LogCategory& category, LogLevel level, const std::string& text,
+                  const std::source_location& where = std::source_location());
 
 // "81 01 06 01 FF": bytes as the transcripts write them.
 std::string HexBytes(std::span<const uint8_t> bytes);
 
 class LogMessage {
  public:
-  LogMessage(const LogCategory& category, LogLevel level) : category_(category), level_(level) {}
-  ~LogMessage() { WriteLogLine(category_, level_, stream_.str()); }
+  // `where` defaults to the place that constructs the message: the line of the PTZCAL_LOG.
+  LogMessage(const LogCategory& category, LogLevel level,
+             std::source_location where = std::source_location::current())
+      : category_(category), level_(level), where_(where) {}
+  ~LogMessage() { WriteLogLine(category_, level_, stream_.str(), where_); }
   std::ostream& stream() { return stream_; }
 
  private:
   const LogCategory& category_;
   LogLevel level_;
+  std::source_location where_;
   std::ostringstream stream_;
 };
 

@@ -1,5 +1,7 @@
 #include "daemon/ptzcald/device_worker.h"
 
+#include "base/log.h"
+
 namespace ptzcal::daemon {
 
 DeviceWorker::DeviceWorker(std::unique_ptr<drivers::PtzDriver> ptz, std::unique_ptr<drivers::FrameSource> frames)
@@ -41,6 +43,8 @@ void DeviceWorker::Post(std::function<void(Devices&)> fn) {
 }
 
 void DeviceWorker::Run() {
+  // Every message of this thread concerns the head (PTZCAL_DEVICE in the journal).
+  ScopedLogContext log_context(0, ptz_name_);
   Devices devices{ptz_.get(), frames_.get()};
   for (;;) {
     std::function<void(Devices&)> task;

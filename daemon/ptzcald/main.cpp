@@ -14,6 +14,7 @@
 #include "daemon/ptzcald/calibration_store.h"
 #include "daemon/ptzcald/frame_solver.h"
 #include "daemon/ptzcald/hardware.h"
+#include "daemon/ptzcald/journal_sink.h"
 #include "daemon/ptzcald/server.h"
 #include "ptzcal_version.h"
 
@@ -82,6 +83,10 @@ int PtzcaldMain(int argc, char** argv, const ptzcal::daemon::HardwareContext& co
 
   // Severity words on a terminal, "<N>" prefixes for journald.
   SetLogPriorityPrefix(!isatty(STDERR_FILENO));
+  // Under systemd, messages go to the journal with their fields (docs/telemetry.md); the sink
+  // lives as long as the process.
+  static JournalSink journal_sink("ptzcald");
+  if (StderrIsJournal()) SetLogSink(&journal_sink);
 
   auto config = config_path.empty() ? ParseConfig("", "(defaults)") : LoadConfig(config_path);
   if (!config) {

@@ -44,25 +44,16 @@ ptzcald: /etc/ptzcal/ptzcald.toml: limits.pan_min_deg: must be below limits.pan_
 # [ptz]
 
 *driver* = _NAME_ (default "mock")
-	The head: *mock*, *pelco-d*, *visca*, *visca-ip*, *uvc*, *cia402*. The other
-	keys of the table are the driver's options, listed under DRIVER OPTIONS.
+	The head: one of the drivers listed under DRIVER OPTIONS (*mock*, *pelco-d*,
+	*visca*, *visca-ip*, *uvc*, *cia402*). The other keys of the table are the
+	driver's options, listed there with their types, ranges and defaults.
 
 # [frames]
 
-*source* = *mock*|*v4l2* (default "mock")
-	Where frames come from: the mock renders what the mock head points at.
-
-*device* = _PATH_
-	The V4L2 device, */dev/videoN* (required for *v4l2*).
-
-*format* = _FOURCC_ (default "auto")
-	A V4L2 pixel format (*YUYV*, *MJPG*, *NV12*, *GREY*) or *auto*.
-
-*width*, *height* = _N_ (default 640, 480)
-	The requested capture size.
-
-*grab_timeout_ms* = _N_ (default 2000)
-	Bound on one frame grab.
+*source* = _NAME_ (default "mock")
+	Where frames come from: *mock* renders what the mock head points at, *v4l2* reads
+	a camera. The other keys of the table are the source's options, listed under
+	DRIVER OPTIONS.
 
 # [limits]
 
