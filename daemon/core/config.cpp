@@ -330,7 +330,7 @@ std::expected<Config, std::string> ParseConfig(const std::string& toml_text, con
 
   Config c;
   Reader r(origin);
-  r.CheckKeys(root, "", {"daemon", "ptz", "frames", "limits", "recalibration", "monitor", "mock"});
+  r.CheckKeys(root, "", {"daemon", "ptz", "frames", "limits", "recalibration", "monitor", "telemetry", "mock"});
 
   if (const toml::table* t = r.Section(root, "daemon")) {
     r.CheckKeys(*t, "daemon", {"socket", "state_directory", "log_levels", "max_clients", "max_line_bytes"});
@@ -388,6 +388,17 @@ std::expected<Config, std::string> ParseConfig(const std::string& toml_text, con
     r.Number(*t, "monitor", "drift_threshold_px", &c.monitor.drift_threshold_px, 0.01, 1000);
     r.String(*t, "monitor", "action", &c.monitor.action, {"warn", "recalibrate"});
     r.Integer(*t, "monitor", "min_interval_s", &c.monitor.min_interval_s, 0, 86400 * 365);
+  }
+  if (const toml::table* t = r.Section(root, "telemetry")) {
+    r.CheckKeys(*t, "telemetry", {"textfile", "interval_s"});
+    r.String(*t, "telemetry", "textfile", &c.telemetry.textfile);
+    r.Integer(*t, "telemetry", "interval_s", &c.telemetry.interval_s, 1, 86400);
+    // node_exporter reads only *.prom files, and a relative path would depend on the daemon's
+    // working directory.
+    if (!c.telemetry.textfile.empty() && c.telemetry.textfile[0] != '/')
+      r.Fail("telemetry.textfile", "must be an absolute path");
+    else if (!c.telemetry.textfile.empty() && !c.telemetry.textfile.ends_with(".prom"))
+      r.Fail("telemetry.textfile", "must end in .prom (node_exporter's textfile collector reads only those)");
   }
   if (const toml::table* t = r.Section(root, "mock")) ParseMockSection(r, *t, &c.mock);
   if (r.failed()) return std::unexpected(r.errors());

@@ -77,6 +77,13 @@ struct MonitorSection {
   int min_interval_s = 600;     // between monitor-triggered recalibrations
 };
 
+// Fleet telemetry (docs/telemetry.md): the metrics written for node_exporter's textfile
+// collector every interval_s seconds, atomically; no file when textfile is empty.
+struct TelemetrySection {
+  std::string textfile;  // absolute path, e.g. /var/lib/prometheus/node-exporter/ptzcal.prom
+  int interval_s = 15;
+};
+
 // The mock camera's hidden "true" camera (used when ptz.driver or frames.source is "mock").
 // Each key's meaning is in docs/config.md; the defaults are the ideal head with a 3x lens.
 struct MockSection {
@@ -114,6 +121,7 @@ struct Config {
   LimitsSection limits;
   RecalibrationSection recalibration;
   MonitorSection monitor;
+  TelemetrySection telemetry;
   MockSection mock;
 };
 

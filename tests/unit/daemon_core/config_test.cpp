@@ -49,6 +49,18 @@ action = "recalibrate"
 }
 
 // Each message names the key, so the operator knows what to fix.
+TEST(Config, ReadsTheTelemetrySection) {
+  auto none = ParseConfig("", "t.toml");
+  ASSERT_TRUE(none) << none.error();
+  EXPECT_EQ(none->telemetry.textfile, "");
+  EXPECT_EQ(none->telemetry.interval_s, 15);
+  auto c = ParseConfig("[telemetry]\ntextfile = \"/var/lib/prometheus/node-exporter/ptzcal.prom\"\ninterval_s = 60\n",
+                       "t.toml");
+  ASSERT_TRUE(c) << c.error();
+  EXPECT_EQ(c->telemetry.textfile, "/var/lib/prometheus/node-exporter/ptzcal.prom");
+  EXPECT_EQ(c->telemetry.interval_s, 60);
+}
+
 TEST(Config, ErrorsNameTheKey) {
   struct Case {
     const char* toml;
@@ -65,6 +77,10 @@ TEST(Config, ErrorsNameTheKey) {
       {"[bogus]\n", "bogus"},
       {"limits = 3\n", "limits"},
       {"[mock]\nfocal_wide_px = nan\n", "mock.focal_wide_px"},
+      {"[telemetry]\ntextfile = \"ptzcal.prom\"\n", "telemetry.textfile"},
+      {"[telemetry]\ntextfile = \"/var/lib/node-exporter/ptzcal.txt\"\n", "telemetry.textfile"},
+      {"[telemetry]\ninterval_s = 0\n", "telemetry.interval_s"},
+      {"[telemetry]\nintervals = 5\n", "telemetry.intervals"},
   };
   for (const Case& k : cases) {
     auto c = ParseConfig(k.toml, "t.toml");
