@@ -128,7 +128,7 @@ void BM_ViscaCallToLastByte(benchmark::State& state) {
       if (n <= 0) continue;
       f.Feed(std::span<const uint8_t>(buf, static_cast<size_t>(n)));
       while (auto pk = f.Next()) {
-        last_byte_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(SteadyClock::now().time_since_epoch()).count();
+        last_byte_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
         std::vector<uint8_t> r;
         if (pk->bytes == visca::AddressSet()) r = {0x88, 0x30, 0x02, 0xFF};
         else if (pk->bytes == visca::IfClearBroadcast()) r = pk->bytes;
@@ -151,7 +151,7 @@ void BM_ViscaCallToLastByte(benchmark::State& state) {
     state.SkipWithError("open failed");
   } else {
     for (auto _ : state) {
-      auto t0 = std::chrono::duration_cast<std::chrono::nanoseconds>(SteadyClock::now().time_since_epoch()).count();
+      auto t0 = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
       if (!d->Home()) state.SkipWithError("home failed");
       state.SetIterationTime((last_byte_ns.load() - t0) * 1e-9);
       if (!d->WaitIdle(1000)) state.SkipWithError("wait failed");

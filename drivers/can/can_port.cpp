@@ -12,15 +12,13 @@
 #include <cstring>
 #include <thread>
 
+#include "base/log.h"
+
 namespace ptzcal::drivers {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-int MsLeft(Clock::time_point deadline) {
-  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
-  return left > 0 ? static_cast<int>(left) : 0;
-}
+// Debug level: every frame on the bus, as candump writes it ("> " sent, "< " received).
+PTZCAL_LOG_CATEGORY(kLog, "Can");
 
 bool IsGoneErrno(int err) { return err == ENETDOWN || err == ENODEV || err == ENXIO || err == ENETUNREACH; }
 
@@ -92,8 +90,10 @@ can_frame MakeFrame(uint32_t id, std::initializer_list<uint8_t> data) {
   return f;
 }
 
-CanPort::CanPort(CanPortOptions options, CanIo* io)
-    : options_(std::move(options)), io_(io != nullptr ? io : &SystemCanIo()) {}
+CanPort::CanPort(CanPortOptions options, CanIo* io, Clock* clock)
+    : options_(std::move(options)),
+      io_(io != nullptr ? io : &SystemCanIo()),
+      clock_(clock != nullptr ? clock : &MonotonicClock()) {}
 
 CanPort::~CanPort() { Close(); }
 
@@ -139,12 +139,13 @@ void CanPort::Close() {
 
 Result<void> CanPort::Send(const can_frame& frame, int timeout_ms) {
   if (fd_ < 0) return MakeError(Errc::kNotOpen, "CAN port " + options_.interface + " is not open");
-  const auto deadline = Clock::now() + std::chrono::milliseconds(std::max(0, timeout_ms));
+  const auto deadline = clock_->After(timeout_ms);
   int backoff_ms = 1;
   for (;;) {
     const ssize_t n = io_->Write(fd_, &frame, sizeof(frame));
     if (n == static_cast<ssize_t>(sizeof(frame))) {
       ++stats_.tx_frames;
+      PTZCAL_LOG(kLog, kDebug) << options_.interface << ": > " << FormatFrame(frame);
       return {};
     }
     if (n >= 0) return MakeError(Errc::kIo, "short CAN write of " + std::to_string(n) + " bytes");
@@ -152,10 +153,10 @@ Result<void> CanPort::Send(const can_frame& frame, int timeout_ms) {
     if (err == ENOBUFS || err == EAGAIN) {
       // A full TX queue (txqueuelen 10 by default, or no ACK from unpowered drives): back off.
       ++stats_.tx_retries;
-      const int left = MsLeft(deadline);
+      const int left = clock_->MsUntil(deadline);
       if (left == 0)
         return MakeError(Errc::kBusy, "CAN TX queue of " + options_.interface + " stays full (" + FormatFrame(frame) + ")", err);
-      std::this_thread::sleep_for(std::chrono::milliseconds(std::min(backoff_ms, left)));
+      clock_->SleepForMs(std::min(backoff_ms, left));
       backoff_ms = std::min(backoff_ms * 2, std::max(1, options_.tx_backoff_max_ms));
       continue;
     }
@@ -166,15 +167,15 @@ Result<void> CanPort::Send(const can_frame& frame, int timeout_ms) {
 
 Result<can_frame> CanPort::Receive(int timeout_ms) {
   if (fd_ < 0) return MakeError(Errc::kNotOpen, "CAN port " + options_.interface + " is not open");
-  const auto deadline = Clock::now() + std::chrono::milliseconds(std::max(0, timeout_ms));
+  const auto deadline = clock_->After(timeout_ms);
   for (;;) {
     can_frame frame{};
     const ssize_t n = io_->Read(fd_, &frame, sizeof(frame));
     if (n == -EAGAIN || n == -EWOULDBLOCK) {
-      const int left = MsLeft(deadline);
+      const int left = clock_->MsUntil(deadline);
       if (left == 0) return MakeError(Errc::kTimeout, "no CAN frame within " + std::to_string(timeout_ms) + " ms");
       short revents = 0;
-      const int p = io_->Poll(fd_, POLLIN, left, &revents);
+      const int p = PollUntil(*clock_, deadline, [&](int ms) { return io_->Poll(fd_, POLLIN, ms, &revents); });
       if (p == -EINTR) continue;
       if (p < 0) return MakeError(Errc::kIo, "poll on the CAN socket failed", -p);
       if (p == 0) return MakeError(Errc::kTimeout, "no CAN frame within " + std::to_string(timeout_ms) + " ms");
@@ -206,6 +207,7 @@ Result<can_frame> CanPort::Receive(int timeout_ms) {
       continue;
     }
     ++stats_.rx_frames;
+    PTZCAL_LOG(kLog, kDebug) << options_.interface << ": < " << FormatFrame(frame);
     return frame;
   }
 }

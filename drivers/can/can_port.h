@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "drivers/can/can_io.h"
+#include "drivers/common/clock.h"
 #include "drivers/common/driver_error.h"
 
 namespace ptzcal::drivers {
@@ -63,8 +64,9 @@ struct CanPortStats {
 
 class CanPort {
  public:
-  // `io` is borrowed and must outlive this object; nullptr = the real system calls.
-  explicit CanPort(CanPortOptions options, CanIo* io = nullptr);
+  // `io` and `clock` are borrowed and must outlive this object; nullptr = the real system calls,
+  // the real monotonic clock. Every timeout runs on the clock.
+  explicit CanPort(CanPortOptions options, CanIo* io = nullptr, Clock* clock = nullptr);
   ~CanPort();
   CanPort(const CanPort&) = delete;
   CanPort& operator=(const CanPort&) = delete;
@@ -82,10 +84,12 @@ class CanPort {
 
   const std::optional<CanBusError>& LastBusError() const { return last_error_; }
   const CanPortStats& Stats() const { return stats_; }
+  Clock& clock() const { return *clock_; }
 
  private:
   CanPortOptions options_;
   CanIo* io_;
+  Clock* clock_;
   int fd_ = -1;
   CanPortStats stats_;
   std::optional<CanBusError> last_error_;

@@ -101,7 +101,7 @@ void CanOpenMaster::Dispatch(const can_frame& frame) {
     NodeState& n = nodes_[node];
     n.state = static_cast<NmtState>(frame.data[0] & 0x7F);
     if (n.state == NmtState::kBootUp) n.boot_up = true;
-    n.last_heartbeat = Clock::now();
+    n.last_heartbeat = port_->clock().Now();
   } else if (function == kEmcyBase) {
     if (auto m = DecodeEmcy(frame)) {
       nodes_[node].last_emcy = *m;
@@ -114,10 +114,10 @@ void CanOpenMaster::Dispatch(const can_frame& frame) {
 }
 
 Result<void> CanOpenMaster::Pump(int timeout_ms) {
-  const auto deadline = Clock::now() + std::chrono::milliseconds(std::max(0, timeout_ms));
+  const auto deadline = port_->clock().After(timeout_ms);
   // Bounded even if the bus never falls silent.
   for (int i = 0; i < 10000; ++i) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+    const int64_t left = port_->clock().MsUntil(deadline);
     auto f = port_->Receive(static_cast<int>(std::max<int64_t>(0, left)));
     if (!f) {
       if (f.error().code == Errc::kTimeout) return {};
@@ -141,7 +141,7 @@ Result<can_frame> CanOpenMaster::Transact(uint8_t node, const can_frame& request
   // Drain and drop stale replies: the answer must come after this request.
   if (auto r = Pump(0); !r) return std::unexpected(r.error());
   n.sdo_reply.reset();
-  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  const auto deadline = port_->clock().After(timeout_ms);
   if (auto r = port_->Send(request, timeout_ms); !r) return std::unexpected(r.error());
   for (;;) {
     if (n.sdo_reply) {
@@ -163,7 +163,7 @@ Result<can_frame> CanOpenMaster::Transact(uint8_t node, const can_frame& request
       }
       // A reply to something else (a late answer to an earlier request): keep waiting.
     }
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+    const int64_t left = port_->clock().MsUntil(deadline);
     if (left <= 0) break;
     auto f = port_->Receive(static_cast<int>(left));
     if (!f) {
@@ -233,7 +233,7 @@ Result<uint32_t> CanOpenMaster::SdoUpload(uint8_t node, uint16_t index, uint8_t 
 
 void CanOpenMaster::WatchHeartbeat(uint8_t node, int limit_ms) {
   NodeState& n = nodes_[node];
-  n.watch_since = Clock::now();
+  n.watch_since = port_->clock().Now();
   n.limit_ms = limit_ms;
 }
 
@@ -247,7 +247,7 @@ Result<void> CanOpenMaster::CheckHeartbeat(uint8_t node) const {
   if (it == nodes_.end() || !it->second.watch_since) return {};
   const NodeState& n = it->second;
   const auto since = n.last_heartbeat && *n.last_heartbeat > *n.watch_since ? *n.last_heartbeat : *n.watch_since;
-  const auto silent = std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - since).count();
+  const auto silent = std::chrono::duration_cast<std::chrono::milliseconds>(port_->clock().Now() - since).count();
   if (silent > n.limit_ms)
     return MakeError(Errc::kDeviceGone, "node " + std::to_string(node) + " heartbeat lost (EMCY " +
                                             Hex(kEmcyHeartbeatError, 4) + "): none for " + std::to_string(silent) +
@@ -266,10 +266,10 @@ bool CanOpenMaster::BootUpSeen(uint8_t node) const {
 }
 
 Result<void> CanOpenMaster::WaitForBootUp(uint8_t node, int timeout_ms) {
-  const auto deadline = Clock::now() + std::chrono::milliseconds(std::max(0, timeout_ms));
+  const auto deadline = port_->clock().After(timeout_ms);
   for (;;) {
     if (BootUpSeen(node)) return {};
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+    const int64_t left = port_->clock().MsUntil(deadline);
     if (left <= 0) return MakeError(Errc::kTimeout, "no boot-up from node " + std::to_string(node) + " within " +
                                                         std::to_string(timeout_ms) + " ms");
     auto f = port_->Receive(static_cast<int>(left));

@@ -88,12 +88,11 @@ class CanOpenMaster {
   std::deque<EmcyMessage> TakeEmcy();
 
  private:
-  using Clock = std::chrono::steady_clock;
   struct NodeState {
     NmtState state = NmtState::kUnknown;
     bool boot_up = false;
-    std::optional<Clock::time_point> last_heartbeat;
-    std::optional<Clock::time_point> watch_since;
+    std::optional<TimePoint> last_heartbeat;
+    std::optional<TimePoint> watch_since;
     int limit_ms = 0;
     std::optional<can_frame> sdo_reply;
     std::optional<uint32_t> last_abort;

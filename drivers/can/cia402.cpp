@@ -11,17 +11,12 @@
 namespace ptzcal::drivers {
 namespace {
 
-using Clock = std::chrono::steady_clock;
 using namespace cia402;
 
 std::string Hex(uint32_t v, int digits) {
   char buf[16];
   std::snprintf(buf, sizeof(buf), "0x%0*X", digits, v);
   return buf;
-}
-
-int64_t MsLeft(Clock::time_point deadline) {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
 }
 
 }  // namespace
@@ -66,8 +61,8 @@ CanPortOptions PortOptions(const Cia402Options& o) {
 
 }  // namespace
 
-Cia402PanTilt::Cia402PanTilt(Cia402Options options, CanIo* io)
-    : options_(std::move(options)), port_(PortOptions(options_), io), master_(&port_) {}
+Cia402PanTilt::Cia402PanTilt(Cia402Options options, CanIo* io, Clock* clock)
+    : options_(std::move(options)), port_(PortOptions(options_), io, clock), master_(&port_) {}
 
 Cia402PanTilt::~Cia402PanTilt() { Close(); }
 
@@ -144,13 +139,13 @@ Error Cia402PanTilt::FaultError(Axis axis, const std::string& context) {
 
 Result<uint16_t> Cia402PanTilt::WaitStatus(Axis axis, uint16_t mask, uint16_t value, int timeout_ms, const char* what,
                                            bool fault_is_error) {
-  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  const auto deadline = port_.clock().After(timeout_ms);
   for (;;) {
     auto sw = Statusword(axis);
     if (!sw) return sw;
     if ((*sw & mask) == value) return sw;
     if (fault_is_error && (*sw & kSwFault) != 0) return std::unexpected(FaultError(axis, std::string("waiting for ") + what));
-    const int64_t left = MsLeft(deadline);
+    const int64_t left = port_.clock().MsUntil(deadline);
     if (left <= 0)
       return MakeError(Errc::kTimeout, AxisName(axis) + ": no " + what + " within " + std::to_string(timeout_ms) +
                                            " ms (statusword " + Hex(*sw, 4) + ", " + ToString(DecodeCia402State(*sw)) + ")");
@@ -180,12 +175,12 @@ Result<void> Cia402PanTilt::ConfigureAxis(Axis axis) {
       !r)
     return r;
   // Mode switches can silently fail on some drives: verify 0x6061.
-  const auto deadline = Clock::now() + std::chrono::milliseconds(options_.enable_timeout_ms);
+  const auto deadline = port_.clock().After(options_.enable_timeout_ms);
   for (;;) {
     auto mode = master_.SdoUpload(node, kModesOfOperationDisplay, 0, t);
     if (!mode) return ctx(std::unexpected(mode.error()), "mode of operation display");
     if (static_cast<int8_t>(*mode & 0xFF) == kModeProfilePosition) break;
-    if (MsLeft(deadline) <= 0)
+    if (port_.clock().MsUntil(deadline) <= 0)
       return MakeError(Errc::kDeviceError, AxisName(axis) + " stays in mode " + std::to_string(static_cast<int8_t>(*mode & 0xFF)) +
                                                " instead of profile position (1)");
     if (auto r = master_.Pump(options_.poll_interval_ms); !r) return r;
@@ -200,10 +195,10 @@ Result<void> Cia402PanTilt::ConfigureAxis(Axis axis) {
 }
 
 Result<void> Cia402PanTilt::EnableAxis(Axis axis) {
-  const auto deadline = Clock::now() + std::chrono::milliseconds(options_.enable_timeout_ms);
+  const auto deadline = port_.clock().After(options_.enable_timeout_ms);
   int fault_resets = 0;
   for (;;) {
-    const int64_t left = MsLeft(deadline);
+    const int64_t left = port_.clock().MsUntil(deadline);
     auto sw = Statusword(axis);
     if (!sw) return std::unexpected(sw.error());
     const Cia402State state = DecodeCia402State(*sw);
@@ -407,7 +402,7 @@ Result<PtzPosition> Cia402PanTilt::Position() {
 Result<void> Cia402PanTilt::WaitIdle(int timeout_ms) {
   if (!open_) return MakeError(Errc::kNotOpen, Name() + " is not open");
   if (timeout_ms < 0) return MakeError(Errc::kInvalidArgument, "negative timeout");
-  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  const auto deadline = port_.clock().After(timeout_ms);
   for (;;) {
     bool idle = true;
     for (Axis axis : {Axis::kPan, Axis::kTilt}) {
@@ -422,7 +417,7 @@ Result<void> Cia402PanTilt::WaitIdle(int timeout_ms) {
         return MakeError(Errc::kDeviceError, AxisName(axis) + " reports a following error");
     }
     if (idle) return {};
-    const int64_t left = MsLeft(deadline);
+    const int64_t left = port_.clock().MsUntil(deadline);
     if (left <= 0) return MakeError(Errc::kTimeout, Name() + ": still moving after " + std::to_string(timeout_ms) + " ms");
     if (auto r = master_.Pump(static_cast<int>(std::min<int64_t>(left, options_.poll_interval_ms))); !r) return r;
   }

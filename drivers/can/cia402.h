@@ -94,7 +94,8 @@ class Cia402PanTilt final : public PtzDriver {
   enum class Axis { kPan, kTilt };
 
   // `io` is borrowed and must outlive this object; nullptr = the real system calls.
-  explicit Cia402PanTilt(Cia402Options options, CanIo* io = nullptr);
+  // `clock`: every timeout runs on it (nullptr: the real monotonic clock); borrowed like `io`.
+  explicit Cia402PanTilt(Cia402Options options, CanIo* io = nullptr, Clock* clock = nullptr);
   ~Cia402PanTilt() override;
   Cia402PanTilt(const Cia402PanTilt&) = delete;
   Cia402PanTilt& operator=(const Cia402PanTilt&) = delete;

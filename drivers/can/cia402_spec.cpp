@@ -58,7 +58,7 @@ Result<std::unique_ptr<PtzDriver>> MakeCia402(const OptionValues& o, const Drive
   c.tilt.max_deg = 90.0;
   c.sdo_timeout_ms = static_cast<int>(o.Integer("sdo_timeout_ms"));
   c.heartbeat_period_ms = static_cast<int>(o.Integer("heartbeat_ms"));
-  return std::unique_ptr<PtzDriver>(std::make_unique<Cia402PanTilt>(c, context.can_io));
+  return std::unique_ptr<PtzDriver>(std::make_unique<Cia402PanTilt>(c, context.can_io, context.clock));
 }
 
 }  // namespace

@@ -66,8 +66,8 @@ uint16_t PelcoDDriver::TiltWord(const PelcoDModel& m, double tilt_deg) {
 double PelcoDDriver::PanDeg(const PelcoDModel& m, uint16_t word) { return m.pan_sign * Unwrap(word) / 100.0; }
 double PelcoDDriver::TiltDeg(const PelcoDModel& m, uint16_t word) { return m.tilt_sign * Unwrap(word) / 100.0; }
 
-PelcoDDriver::PelcoDDriver(PelcoDOptions options, SerialIo& io)
-    : options_(std::move(options)), port_(options_.serial, io) {}
+PelcoDDriver::PelcoDDriver(PelcoDOptions options, SerialIo& io, Clock* clock)
+    : options_(std::move(options)), clock_(clock ? clock : &MonotonicClock()), port_(options_.serial, io, clock_) {}
 
 PelcoDDriver::~PelcoDDriver() { Close(); }
 
@@ -127,7 +127,7 @@ PtzCapabilities PelcoDDriver::Capabilities() const {
 
 Result<void> PelcoDDriver::Ready() {
   if (!opened_) return MakeError(Errc::kNotOpen, Name() + " is not open");
-  return port_.EnsureOpen(SteadyClock::now() + std::chrono::milliseconds(options_.reconnect_wait_ms));
+  return port_.EnsureOpen(clock_->After(options_.reconnect_wait_ms));
 }
 
 Result<void> PelcoDDriver::Send(const Frame& frame) {
@@ -135,7 +135,7 @@ Result<void> PelcoDDriver::Send(const Frame& frame) {
   auto bytes = frame.Bytes();
   // A frame takes 29 ms at 2400 baud; allow ten times that.
   int ms = std::max(50, 10 * 70000 / options_.serial.baud);
-  return port_.WriteAll(bytes, SteadyClock::now() + std::chrono::milliseconds(ms));
+  return port_.WriteAll(bytes, clock_->After(ms));
 }
 
 Result<uint16_t> PelcoDDriver::QueryOnce(Op query, Op response) {
@@ -145,8 +145,8 @@ Result<uint16_t> PelcoDDriver::QueryOnce(Op query, Op response) {
   decoder_.DropPartial();
   if (auto r = Send(pelco_d::Extended(options_.address, query)); !r) return std::unexpected(r.error());
   int gap_ms = options_.idle_gap_ms > 0 ? options_.idle_gap_ms : std::max(2, 4 * 10000 / options_.serial.baud + 1);
-  auto deadline = SteadyClock::now() + std::chrono::milliseconds(options_.reply_timeout_ms);
-  auto last_byte = SteadyClock::now();
+  auto deadline = clock_->After(options_.reply_timeout_ms);
+  auto last_byte = clock_->Now();
   uint8_t buf[64];
   for (;;) {
     while (auto f = decoder_.Next()) {
@@ -161,7 +161,7 @@ Result<uint16_t> PelcoDDriver::QueryOnce(Op query, Op response) {
                                              std::to_string(options_.reply_timeout_ms) + " ms");
       return std::unexpected(n.error());
     }
-    auto now = SteadyClock::now();
+    auto now = clock_->Now();
     if (now - last_byte > std::chrono::milliseconds(gap_ms)) decoder_.DropPartial();
     last_byte = now;
     decoder_.Feed(std::span<const uint8_t>(buf, *n));
@@ -279,7 +279,7 @@ Result<PtzPosition> PelcoDDriver::Position() {
 
 Result<void> PelcoDDriver::WaitIdle(int timeout_ms) {
   if (timeout_ms < 0) return MakeError(Errc::kInvalidArgument, "negative timeout");
-  auto deadline = SteadyClock::now() + std::chrono::milliseconds(timeout_ms);
+  auto deadline = clock_->After(timeout_ms);
   if (!options_.expect_replies || !options_.model.reports_position)
     return MakeError(Errc::kNotSupported, Name() + " cannot observe motion without replies");
   // Pelco-D has no motion status: idle = two position readings a poll interval apart agree.
@@ -291,9 +291,9 @@ Result<void> PelcoDDriver::WaitIdle(int timeout_ms) {
         p->zoom_raw == last->zoom_raw)
       return {};
     if (p) last = *p;
-    if (SteadyClock::now() + std::chrono::milliseconds(options_.idle_poll_ms) > deadline)
+    if (clock_->After(options_.idle_poll_ms) > deadline)
       return MakeError(Errc::kTimeout, Name() + " still moving after " + std::to_string(timeout_ms) + " ms");
-    std::this_thread::sleep_for(std::chrono::milliseconds(options_.idle_poll_ms));  // the poll period
+    clock_->SleepForMs(options_.idle_poll_ms);  // the poll period
   }
 }
 
@@ -340,7 +340,7 @@ void PelcoDDriver::ArmDeadman(bool moving) {
   // Called with mutex_ held.
   if (options_.deadman_ms <= 0) return;
   if (moving)
-    deadman_deadline_ = SteadyClock::now() + std::chrono::milliseconds(options_.deadman_ms);
+    deadman_deadline_ = std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.deadman_ms);
   else
     deadman_deadline_.reset();
   deadman_cv_.notify_all();
@@ -355,7 +355,7 @@ void PelcoDDriver::DeadmanLoop() {
     }
     auto deadline = *deadman_deadline_;
     if (deadman_cv_.wait_until(lock, deadline) == std::cv_status::timeout && deadman_deadline_ &&
-        *deadman_deadline_ <= SteadyClock::now()) {
+        *deadman_deadline_ <= std::chrono::steady_clock::now()) {
       deadman_deadline_.reset();
       ++deadman_stops_;
       (void)Send(pelco_d::Stop(options_.address));  // best effort; the next call reports a lost port

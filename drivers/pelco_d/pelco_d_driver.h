@@ -65,7 +65,9 @@ struct PelcoDOptions {
 
 class PelcoDDriver final : public PtzDriver {
  public:
-  explicit PelcoDDriver(PelcoDOptions options, SerialIo& io = SystemSerialIo());
+  // The timeouts run on `clock` (which must outlive the driver), but for the dead-man stop, a
+  // thread of its own on the real monotonic clock.
+  explicit PelcoDDriver(PelcoDOptions options, SerialIo& io = SystemSerialIo(), Clock* clock = &MonotonicClock());
   ~PelcoDDriver() override;
 
   std::string Name() const override;
@@ -107,13 +109,14 @@ class PelcoDDriver final : public PtzDriver {
   void DeadmanLoop();
 
   PelcoDOptions options_;
+  Clock* clock_;
   SerialPort port_;
   pelco_d::StreamDecoder decoder_;
   mutable std::mutex mutex_;  // the port and state: the dead-man thread sends Stop through it
   std::condition_variable deadman_cv_;
   std::thread deadman_thread_;
   bool deadman_quit_ = false;
-  std::optional<SteadyClock::time_point> deadman_deadline_;
+  std::optional<std::chrono::steady_clock::time_point> deadman_deadline_;
   int deadman_stops_ = 0;
   bool opened_ = false;
   // Dead reckoning for one-way links.

@@ -20,7 +20,7 @@ Result<std::unique_ptr<PtzDriver>> MakePelcoD(const OptionValues& o, const Drive
   p.expect_replies = !o.Boolean("one_way");
   p.deadman_ms = static_cast<int>(o.Integer("deadman_ms"));
   SerialIo& io = context.serial_io ? *context.serial_io : SystemSerialIo();
-  return std::unique_ptr<PtzDriver>(std::make_unique<PelcoDDriver>(p, io));
+  return std::unique_ptr<PtzDriver>(std::make_unique<PelcoDDriver>(p, io, context.clock));
 }
 
 }  // namespace

@@ -12,20 +12,18 @@
 #include <filesystem>
 #include <thread>
 
+#include "base/log.h"
+
 namespace ptzcal::drivers {
 namespace {
+
+// Debug level: every byte on the wire, in transcript syntax ("> " sent, "< " received), so that a
+// log from the field can be replayed as a test (docs/transcripts.md).
+PTZCAL_LOG_CATEGORY(kLog, "Serial");
 
 bool IsGoneErrno(int err) { return err == EIO || err == ENXIO || err == ENODEV || err == ENOENT || err == EPIPE; }
 
 }  // namespace
-
-int RemainingMs(SteadyClock::time_point deadline) {
-  auto now = SteadyClock::now();
-  if (deadline <= now) return 0;
-  auto us = std::chrono::duration_cast<std::chrono::microseconds>(deadline - now).count();
-  long long ms = (us + 999) / 1000;
-  return ms > INT_MAX ? INT_MAX : static_cast<int>(ms);
-}
 
 Result<SerialFraming> ParseFraming(std::string_view text) {
   if (text.size() != 3) return MakeError(Errc::kInvalidArgument, "framing '" + std::string(text) + "' is not like 8N1");
@@ -87,7 +85,8 @@ std::string FindStableAlias(const std::string& device, const std::string& by_id_
   return {};
 }
 
-SerialPort::SerialPort(SerialConfig config, SerialIo& io) : config_(std::move(config)), io_(io) {}
+SerialPort::SerialPort(SerialConfig config, SerialIo& io, Clock* clock)
+    : config_(std::move(config)), io_(io), clock_(clock ? clock : &MonotonicClock()) {}
 
 SerialPort::~SerialPort() { Close(); }
 
@@ -101,7 +100,7 @@ Error SerialPort::Lost(std::string what, int err) {
   Close();
   lost_ = true;
   backoff_ms_ = config_.reconnect_min_ms;
-  next_attempt_ = SteadyClock::now() + std::chrono::milliseconds(backoff_ms_);
+  next_attempt_ = clock_->After(backoff_ms_);
   return Error{Errc::kDeviceGone, err, config_.path + ": " + what};
 }
 
@@ -180,28 +179,28 @@ Result<void> SerialPort::Configure() {
   return {};
 }
 
-Result<void> SerialPort::EnsureOpen(SteadyClock::time_point deadline) {
+Result<void> SerialPort::EnsureOpen(TimePoint deadline) {
   if (fd_.valid()) return {};
   if (!ever_opened_) return Open();
   for (;;) {
-    auto now = SteadyClock::now();
+    auto now = clock_->Now();
     if (next_attempt_ > now) {
       if (next_attempt_ > deadline)
         return MakeError(Errc::kDeviceGone, config_.path + " still gone (next reconnect attempt after the deadline)");
       // Backoff between attempts; bounded by the caller's deadline checked above.
-      std::this_thread::sleep_until(next_attempt_);
+      clock_->SleepForNs((next_attempt_ - now).count());
     }
     auto r = Open();
     if (r) return {};
     if (r.error().code != Errc::kDeviceGone && r.error().code != Errc::kIo && r.error().code != Errc::kNotSupported)
       return r;
     backoff_ms_ = std::min(std::max(backoff_ms_ * 2, config_.reconnect_min_ms), config_.reconnect_max_ms);
-    next_attempt_ = SteadyClock::now() + std::chrono::milliseconds(backoff_ms_);
-    if (SteadyClock::now() >= deadline) return MakeError(Errc::kDeviceGone, config_.path + " still gone: " + r.error().ToString());
+    next_attempt_ = clock_->After(backoff_ms_);
+    if (clock_->Now() >= deadline) return MakeError(Errc::kDeviceGone, config_.path + " still gone: " + r.error().ToString());
   }
 }
 
-Result<void> SerialPort::WriteAll(std::span<const uint8_t> bytes, SteadyClock::time_point deadline) {
+Result<void> SerialPort::WriteAll(std::span<const uint8_t> bytes, TimePoint deadline) {
   if (!fd_.valid()) return MakeError(lost_ ? Errc::kDeviceGone : Errc::kNotOpen, config_.path + " is not open");
   size_t done = 0;
   while (done < bytes.size()) {
@@ -217,17 +216,18 @@ Result<void> SerialPort::WriteAll(std::span<const uint8_t> bytes, SteadyClock::t
       return MakeError(Errc::kIo, "write to " + config_.path, err);
     }
     pollfd p{fd_.get(), POLLOUT, 0};
-    int r = io_.Poll(&p, 1, RemainingMs(deadline));
+    int r = PollUntil(*clock_, deadline, [&](int ms) { return io_.Poll(&p, 1, ms); });
     if (r < 0 && r != -EINTR) return MakeError(Errc::kIo, "poll on " + config_.path, -r);
     if (r == 0) return MakeError(Errc::kTimeout, "write to " + config_.path + " did not complete (" +
                                                      std::to_string(done) + "/" + std::to_string(bytes.size()) + " bytes)");
     if (p.revents & (POLLHUP | POLLERR | POLLNVAL)) return std::unexpected(Lost("hung up during write", EIO));
   }
+  PTZCAL_LOG(kLog, kDebug) << config_.path << ": > " << HexBytes(bytes);
   if (echo_discard_) return DiscardEcho(bytes, deadline);
   return {};
 }
 
-Result<void> SerialPort::DiscardEcho(std::span<const uint8_t> sent, SteadyClock::time_point deadline) {
+Result<void> SerialPort::DiscardEcho(std::span<const uint8_t> sent, TimePoint deadline) {
   // Read back exactly what we sent (a blind flush could throw away the start of a fast reply).
   std::vector<uint8_t> echo;
   echo.reserve(sent.size());
@@ -250,10 +250,13 @@ Result<void> SerialPort::DiscardEcho(std::span<const uint8_t> sent, SteadyClock:
   return {};
 }
 
-Result<size_t> SerialPort::ReadRaw(std::span<uint8_t> out, SteadyClock::time_point deadline) {
+Result<size_t> SerialPort::ReadRaw(std::span<uint8_t> out, TimePoint deadline) {
   for (;;) {
     ssize_t n = io_.Read(fd_.get(), out.data(), out.size());
-    if (n > 0) return static_cast<size_t>(n);
+    if (n > 0) {
+      PTZCAL_LOG(kLog, kDebug) << config_.path << ": < " << HexBytes(out.first(static_cast<size_t>(n)));
+      return static_cast<size_t>(n);
+    }
     if (n == 0) return std::unexpected(Lost("end of file (unplugged?)", 0));
     if (n == -EINTR) continue;
     if (n != -EAGAIN) {
@@ -262,7 +265,7 @@ Result<size_t> SerialPort::ReadRaw(std::span<uint8_t> out, SteadyClock::time_poi
       return MakeError(Errc::kIo, "read from " + config_.path, err);
     }
     pollfd p{fd_.get(), POLLIN, 0};
-    int r = io_.Poll(&p, 1, RemainingMs(deadline));
+    int r = PollUntil(*clock_, deadline, [&](int ms) { return io_.Poll(&p, 1, ms); });
     if (r < 0 && r != -EINTR) return MakeError(Errc::kIo, "poll on " + config_.path, -r);
     if (r == 0) return MakeError(Errc::kTimeout, "no reply on " + config_.path);
     if ((p.revents & POLLIN) == 0 && (p.revents & (POLLHUP | POLLERR | POLLNVAL)))
@@ -270,7 +273,7 @@ Result<size_t> SerialPort::ReadRaw(std::span<uint8_t> out, SteadyClock::time_poi
   }
 }
 
-Result<size_t> SerialPort::ReadSome(std::span<uint8_t> out, SteadyClock::time_point deadline) {
+Result<size_t> SerialPort::ReadSome(std::span<uint8_t> out, TimePoint deadline) {
   if (!fd_.valid()) return MakeError(lost_ ? Errc::kDeviceGone : Errc::kNotOpen, config_.path + " is not open");
   if (!pending_.empty()) {
     size_t n = std::min(out.size(), pending_.size());

@@ -19,13 +19,12 @@
 
 #include <termios.h>
 
+#include "drivers/common/clock.h"
 #include "drivers/common/driver_error.h"
 #include "drivers/common/unique_fd.h"
 #include "drivers/serial/serial_io.h"
 
 namespace ptzcal::drivers {
-
-using SteadyClock = std::chrono::steady_clock;
 
 enum class Parity { kNone, kEven, kOdd };
 
@@ -64,7 +63,8 @@ std::string FindStableAlias(const std::string& device, const std::string& by_id_
 
 class SerialPort {
  public:
-  explicit SerialPort(SerialConfig config, SerialIo& io = SystemSerialIo());
+  // Every deadline is a point on `clock` (which must outlive the port); its waits run on it.
+  explicit SerialPort(SerialConfig config, SerialIo& io = SystemSerialIo(), Clock* clock = &MonotonicClock());
   ~SerialPort();
   SerialPort(const SerialPort&) = delete;
   SerialPort& operator=(const SerialPort&) = delete;
@@ -76,16 +76,16 @@ class SerialPort {
 
   // Open() unless open; after a loss, retries with exponential backoff until deadline, then
   // kDeviceGone. Each successful reopen increments reconnect_count().
-  Result<void> EnsureOpen(SteadyClock::time_point deadline);
+  Result<void> EnsureOpen(TimePoint deadline);
 
   // Writes every byte before the deadline (kTimeout otherwise). In echo-discard mode it then reads
   // the same number of bytes back and checks they equal what was sent (kGarbledReply on a
   // mismatch: a collision on the bus or a broken echo).
-  Result<void> WriteAll(std::span<const uint8_t> bytes, SteadyClock::time_point deadline);
+  Result<void> WriteAll(std::span<const uint8_t> bytes, TimePoint deadline);
 
   // Waits until at least one byte is available or the deadline passes (kTimeout), then returns
   // what is there (up to out.size()).
-  Result<size_t> ReadSome(std::span<uint8_t> out, SteadyClock::time_point deadline);
+  Result<size_t> ReadSome(std::span<uint8_t> out, TimePoint deadline);
 
   // Discards everything received and not yet read (stale replies before a new transaction).
   Result<void> FlushInput();
@@ -95,26 +95,26 @@ class SerialPort {
   bool lost() const { return lost_; }
   bool echo_discard() const { return echo_discard_; }
   int fd() const { return fd_.get(); }
+  Clock& clock() const { return *clock_; }
 
  private:
   Error Lost(std::string what, int err);
   Result<void> Configure();
-  Result<void> DiscardEcho(std::span<const uint8_t> sent, SteadyClock::time_point deadline);
-  Result<size_t> ReadRaw(std::span<uint8_t> out, SteadyClock::time_point deadline);
+  Result<void> DiscardEcho(std::span<const uint8_t> sent, TimePoint deadline);
+  Result<size_t> ReadRaw(std::span<uint8_t> out, TimePoint deadline);
 
   SerialConfig config_;
   SerialIo& io_;
+  Clock* clock_;
   UniqueFd fd_;
   bool lost_ = false;
   bool ever_opened_ = false;
   bool echo_discard_ = false;
   int reconnect_count_ = 0;
   int backoff_ms_ = 0;
-  SteadyClock::time_point next_attempt_{};
+  TimePoint next_attempt_{};
   std::vector<uint8_t> pending_;  // bytes read past an echo, handed out by ReadSome first
 };
 
-// Milliseconds left until deadline, clamped to [0, INT_MAX] (rounding up so a wait never spins).
-int RemainingMs(SteadyClock::time_point deadline);
 
 }  // namespace ptzcal::drivers

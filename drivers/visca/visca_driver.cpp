@@ -19,8 +19,6 @@ Error FromViscaError(const std::string& what, ErrorCode code) {
   return Error{c, 0, what + ": camera answered " + visca::ToString(code)};
 }
 
-SteadyClock::time_point In(int ms) { return SteadyClock::now() + std::chrono::milliseconds(ms); }
-
 }  // namespace
 
 ViscaDriver::ViscaDriver(std::unique_ptr<visca::ViscaTransport> transport, ViscaOptions options)
@@ -83,7 +81,7 @@ Result<void> ViscaDriver::Init() {
   }
   transport_->DropInput();
   if (auto r = transport_->Send(visca::AddressSet()); !r) return r;
-  auto deadline = In(options_.ack_timeout_ms);
+  auto deadline = clock().After(options_.ack_timeout_ms);
   for (;;) {
     auto p = transport_->Receive(deadline);
     if (!p) {
@@ -95,7 +93,7 @@ Result<void> ViscaDriver::Init() {
     if (r && r->kind == ReplyKind::kAddressSet) break;
   }
   if (auto r = transport_->Send(visca::IfClearBroadcast()); !r) return r;
-  deadline = In(options_.ack_timeout_ms);
+  deadline = clock().After(options_.ack_timeout_ms);
   for (;;) {
     auto p = transport_->Receive(deadline);
     if (!p) {
@@ -113,7 +111,7 @@ Result<void> ViscaDriver::Init() {
 
 Result<void> ViscaDriver::Ready() {
   if (!opened_) return MakeError(Errc::kNotOpen, Name() + " is not open");
-  auto reopened = transport_->EnsureOpen(In(options_.reconnect_wait_ms));
+  auto reopened = transport_->EnsureOpen(clock().After(options_.reconnect_wait_ms));
   if (!reopened) return std::unexpected(reopened.error());
   if (*reopened) {
     pending_.clear();
@@ -157,7 +155,7 @@ void ViscaDriver::Dispatch(const Reply& r) {
   }
 }
 
-Result<Reply> ViscaDriver::ReceiveOne(SteadyClock::time_point deadline) {
+Result<Reply> ViscaDriver::ReceiveOne(TimePoint deadline) {
   for (;;) {
     auto p = transport_->Receive(deadline);
     if (!p) {
@@ -174,7 +172,7 @@ Result<Reply> ViscaDriver::ReceiveOne(SteadyClock::time_point deadline) {
   }
 }
 
-Result<void> ViscaDriver::MakeRoom(SteadyClock::time_point deadline) {
+Result<void> ViscaDriver::MakeRoom(TimePoint deadline) {
   while (pending_.size() >= 2) {
     auto r = ReceiveOne(deadline);
     if (!r) {
@@ -189,9 +187,9 @@ Result<void> ViscaDriver::MakeRoom(SteadyClock::time_point deadline) {
 
 Result<int> ViscaDriver::Command(const Packet& packet, const std::string& what) {
   if (auto r = Ready(); !r) return std::unexpected(r.error());
-  if (auto r = MakeRoom(In(options_.completion_timeout_ms)); !r) return std::unexpected(r.error());
+  if (auto r = MakeRoom(clock().After(options_.completion_timeout_ms)); !r) return std::unexpected(r.error());
   int id = next_id_++;
-  pending_.push_back({id, 0, what, SteadyClock::now()});
+  pending_.push_back({id, 0, what, clock().Now()});
   auto forget = [&] {
     pending_.erase(std::remove_if(pending_.begin(), pending_.end(), [&](const Pending& p) { return p.id == id; }),
                    pending_.end());
@@ -202,7 +200,7 @@ Result<int> ViscaDriver::Command(const Packet& packet, const std::string& what) 
   }
   int retransmits = 0;
   bool resent_after_full = false;
-  auto deadline = In(options_.ack_timeout_ms);
+  auto deadline = clock().After(options_.ack_timeout_ms);
   for (;;) {
     auto r = ReceiveOne(deadline);
     if (!r) {
@@ -212,7 +210,7 @@ Result<int> ViscaDriver::Command(const Packet& packet, const std::string& what) 
           forget();
           return std::unexpected(t.error());
         }
-        deadline = In(options_.ack_timeout_ms);
+        deadline = clock().After(options_.ack_timeout_ms);
         continue;
       }
       forget();
@@ -227,7 +225,7 @@ Result<int> ViscaDriver::Command(const Packet& packet, const std::string& what) 
       if (r->error == ErrorCode::kBufferFull && !resent_after_full) {
         // Not accepted. Wait for a socket to free, then resend once.
         resent_after_full = true;
-        auto wait_deadline = In(options_.completion_timeout_ms);
+        auto wait_deadline = clock().After(options_.completion_timeout_ms);
         size_t others = pending_.size() - 1;
         while (others > 0 && pending_.size() - 1 >= others) {
           auto w = ReceiveOne(wait_deadline);
@@ -238,7 +236,7 @@ Result<int> ViscaDriver::Command(const Packet& packet, const std::string& what) 
           forget();
           return std::unexpected(s.error());
         }
-        deadline = In(options_.ack_timeout_ms);
+        deadline = clock().After(options_.ack_timeout_ms);
         continue;
       }
       forget();
@@ -266,7 +264,7 @@ Result<void> ViscaDriver::FailIfErrored(int id) {
   return std::unexpected(e);
 }
 
-Result<void> ViscaDriver::WaitCompleted(int id, SteadyClock::time_point deadline) {
+Result<void> ViscaDriver::WaitCompleted(int id, TimePoint deadline) {
   auto has = [&] { return std::any_of(pending_.begin(), pending_.end(), [&](const Pending& p) { return p.id == id; }); };
   while (has()) {
     auto r = ReceiveOne(deadline);
@@ -283,7 +281,7 @@ Result<Reply> ViscaDriver::Inquire(const Packet& packet) {
   if (auto r = Ready(); !r) return std::unexpected(r.error());
   if (auto r = transport_->Send(packet); !r) return std::unexpected(r.error());
   int retransmits = 0;
-  auto deadline = In(options_.inquiry_timeout_ms);
+  auto deadline = clock().After(options_.inquiry_timeout_ms);
   for (;;) {
     auto r = ReceiveOne(deadline);
     if (!r) {
@@ -291,7 +289,7 @@ Result<Reply> ViscaDriver::Inquire(const Packet& packet) {
       if (r.error().code == Errc::kTimeout && retransmits < allowed) {
         ++retransmits;
         if (auto t = transport_->Retransmit(); !t) return std::unexpected(t.error());
-        deadline = In(options_.inquiry_timeout_ms);
+        deadline = clock().After(options_.inquiry_timeout_ms);
         continue;
       }
       if (r.error().code == Errc::kTimeout)
@@ -407,7 +405,7 @@ Result<void> ViscaDriver::Stop() {
   if (pending_.size() >= 2 && pending_[0].socket != 0) {
     auto c = visca::Cancel(options_.address, pending_[0].socket);
     if (auto s = transport_->Send(*c); !s) return s;
-    auto deadline = In(options_.ack_timeout_ms);
+    auto deadline = clock().After(options_.ack_timeout_ms);
     size_t before = pending_.size();
     while (pending_.size() >= before) {
       auto r = ReceiveOne(deadline);
@@ -445,7 +443,7 @@ Result<void> ViscaDriver::StorePreset(int preset) {
   if (!pkt) return std::unexpected(pkt.error());
   auto id = Command(*pkt, "preset set");
   if (!id) return std::unexpected(id.error());
-  return WaitCompleted(*id, In(options_.completion_timeout_ms));
+  return WaitCompleted(*id, clock().After(options_.completion_timeout_ms));
 }
 
 Result<PtzPosition> ViscaDriver::Position() {
@@ -470,7 +468,7 @@ Result<PtzPosition> ViscaDriver::Position() {
 Result<void> ViscaDriver::WaitIdle(int timeout_ms) {
   if (timeout_ms < 0) return MakeError(Errc::kInvalidArgument, "negative timeout");
   if (auto r = Ready(); !r) return r;
-  const auto caller_deadline = In(timeout_ms);
+  const auto caller_deadline = clock().After(timeout_ms);
   while (!pending_.empty()) {
     // Wait no longer than the caller allows, nor past the point where the oldest command's
     // completion counts as lost.
@@ -485,7 +483,7 @@ Result<void> ViscaDriver::WaitIdle(int timeout_ms) {
         // a command still within completion_timeout_ms of being sent is only not done yet. Past
         // that, the camera lost track of (or never sends) the completion: forget it and resync
         // (IF_Clear on the next call) rather than let a stale socket entry swallow a later one.
-        const auto now = SteadyClock::now();
+        const auto now = clock().Now();
         const bool stale = std::any_of(pending_.begin(), pending_.end(), [&](const Pending& p) {
           return now - p.sent >= std::chrono::milliseconds(options_.completion_timeout_ms);
         });
@@ -516,9 +514,9 @@ Result<void> ViscaDriver::WaitIdle(int timeout_ms) {
       return {};
     }
     last = *p;
-    if (SteadyClock::now() + std::chrono::milliseconds(options_.idle_poll_ms) > deadline)
+    if (clock().After(options_.idle_poll_ms) > deadline)
       return MakeError(Errc::kTimeout, Name() + " still moving after " + std::to_string(timeout_ms) + " ms");
-    std::this_thread::sleep_for(std::chrono::milliseconds(options_.idle_poll_ms));  // the poll period
+    clock().SleepForMs(options_.idle_poll_ms);  // the poll period
   }
 }
 

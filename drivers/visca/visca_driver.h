@@ -63,25 +63,27 @@ class ViscaDriver final : public PtzDriver {
   int unmatched_completions() const { return unmatched_completions_; }
   int reinitialisations() const { return inits_; }
   visca::ViscaTransport& transport() { return *transport_; }
+  // The transport's clock: every timeout of the driver runs on it.
+  Clock& clock() const { return transport_->clock(); }
 
  private:
   struct Pending {
     int id = 0;
     int socket = 0;  // 0 until ACKed
     std::string what;
-    SteadyClock::time_point sent;  // completion_timeout_ms counts from here
+    TimePoint sent;  // completion_timeout_ms counts from here
   };
 
   Result<void> Ready();
   Result<void> Init();
   // Sends a command, waits for its ACK (or an immediate completion) and returns its id.
   Result<int> Command(const visca::Packet& packet, const std::string& what);
-  Result<void> WaitCompleted(int id, SteadyClock::time_point deadline);
+  Result<void> WaitCompleted(int id, TimePoint deadline);
   Result<visca::Reply> Inquire(const visca::Packet& packet);
   // Receives and dispatches one reply; returns it for the caller to look at.
-  Result<visca::Reply> ReceiveOne(SteadyClock::time_point deadline);
+  Result<visca::Reply> ReceiveOne(TimePoint deadline);
   void Dispatch(const visca::Reply& reply);
-  Result<void> MakeRoom(SteadyClock::time_point deadline);
+  Result<void> MakeRoom(TimePoint deadline);
   Result<void> FailIfErrored(int id);
   uint8_t PanSpeed(double fraction) const;
   uint8_t TiltSpeed(double fraction) const;

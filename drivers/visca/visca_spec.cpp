@@ -30,17 +30,17 @@ Result<std::unique_ptr<PtzDriver>> MakeVisca(const OptionValues& o, const Driver
   if (!v) return std::unexpected(v.error());
   SerialIo& io = context.serial_io ? *context.serial_io : SystemSerialIo();
   return std::unique_ptr<PtzDriver>(std::make_unique<ViscaDriver>(
-      std::make_unique<visca::SerialViscaTransport>(*serial, io), *v));
+      std::make_unique<visca::SerialViscaTransport>(*serial, io, context.clock), *v));
 }
 
-Result<std::unique_ptr<PtzDriver>> MakeViscaIp(const OptionValues& o, const DriverContext&) {
+Result<std::unique_ptr<PtzDriver>> MakeViscaIp(const OptionValues& o, const DriverContext& context) {
   visca::UdpOptions u;
   u.host = o.String("host");
   u.port = static_cast<uint16_t>(o.Integer("port"));
   auto v = CameraFromOptions(o);
   if (!v) return std::unexpected(v.error());
   return std::unique_ptr<PtzDriver>(std::make_unique<ViscaDriver>(
-      std::make_unique<visca::UdpViscaTransport>(u), *v));
+      std::make_unique<visca::UdpViscaTransport>(u, context.clock), *v));
 }
 
 }  // namespace

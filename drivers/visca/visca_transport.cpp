@@ -10,14 +10,15 @@
 
 namespace ptzcal::drivers::visca {
 
-SerialViscaTransport::SerialViscaTransport(SerialConfig config, SerialIo& io) : port_(std::move(config), io) {}
+SerialViscaTransport::SerialViscaTransport(SerialConfig config, SerialIo& io, Clock* clock)
+    : port_(std::move(config), io, clock) {}
 
 Result<void> SerialViscaTransport::Open() {
   framer_.Reset();
   return port_.Open();
 }
 
-Result<bool> SerialViscaTransport::EnsureOpen(SteadyClock::time_point deadline) {
+Result<bool> SerialViscaTransport::EnsureOpen(TimePoint deadline) {
   if (port_.IsOpen()) return false;
   framer_.Reset();
   if (auto r = port_.EnsureOpen(deadline); !r) return std::unexpected(r.error());
@@ -27,10 +28,10 @@ Result<bool> SerialViscaTransport::EnsureOpen(SteadyClock::time_point deadline) 
 Result<void> SerialViscaTransport::Send(const Packet& packet) {
   last_ = packet;
   // 16 bytes at 2400 baud take 67 ms; allow a generous multiple.
-  return port_.WriteAll(packet, SteadyClock::now() + std::chrono::milliseconds(500));
+  return port_.WriteAll(packet, port_.clock().After(500));
 }
 
-Result<Packet> SerialViscaTransport::Receive(SteadyClock::time_point deadline) {
+Result<Packet> SerialViscaTransport::Receive(TimePoint deadline) {
   uint8_t buf[64];
   for (;;) {
     if (auto p = framer_.Next()) return std::move(p->bytes);
@@ -45,7 +46,8 @@ void SerialViscaTransport::DropInput() {
   (void)port_.FlushInput();
 }
 
-UdpViscaTransport::UdpViscaTransport(UdpOptions options) : options_(std::move(options)) {}
+UdpViscaTransport::UdpViscaTransport(UdpOptions options, Clock* clock)
+    : options_(std::move(options)), clock_(clock ? clock : &MonotonicClock()) {}
 
 Result<void> UdpViscaTransport::Open() {
   if (fd_.valid()) return {};
@@ -72,7 +74,7 @@ Result<void> UdpViscaTransport::Open() {
   // RESET zeroes the camera's sequence counter; our first message then carries 1.
   auto d = EncodeIp(IpReset(0));
   if (auto r = SendDatagram(*d); !r) return r;
-  auto deadline = SteadyClock::now() + std::chrono::milliseconds(options_.reset_timeout_ms);
+  auto deadline = clock_->After(options_.reset_timeout_ms);
   for (;;) {
     auto got = ReceiveDatagram(deadline);
     if (!got) {
@@ -86,7 +88,7 @@ Result<void> UdpViscaTransport::Open() {
   return {};
 }
 
-Result<bool> UdpViscaTransport::EnsureOpen(SteadyClock::time_point) {
+Result<bool> UdpViscaTransport::EnsureOpen(TimePoint) {
   if (fd_.valid()) return false;
   if (auto r = Open(); !r) return std::unexpected(r.error());
   return true;
@@ -117,7 +119,7 @@ Result<void> UdpViscaTransport::Retransmit() {
   return SendDatagram(last_datagram_);  // the same sequence number: the camera runs it once
 }
 
-Result<std::vector<uint8_t>> UdpViscaTransport::ReceiveDatagram(SteadyClock::time_point deadline) {
+Result<std::vector<uint8_t>> UdpViscaTransport::ReceiveDatagram(TimePoint deadline) {
   std::vector<uint8_t> buf(1500);
   for (;;) {
     ssize_t n = ::recv(fd_.get(), buf.data(), buf.size(), 0);
@@ -131,13 +133,16 @@ Result<std::vector<uint8_t>> UdpViscaTransport::ReceiveDatagram(SteadyClock::tim
       return MakeError(err == ECONNREFUSED ? Errc::kDeviceGone : Errc::kIo, "recv from " + Name(), err);
     }
     pollfd p{fd_.get(), POLLIN, 0};
-    int r = ::poll(&p, 1, RemainingMs(deadline));
-    if (r < 0 && errno != EINTR) return MakeError(Errc::kIo, "poll", errno);
+    int r = PollUntil(*clock_, deadline, [&](int ms) {
+      const int n = ::poll(&p, 1, ms);
+      return n < 0 ? -errno : n;
+    });
+    if (r < 0 && r != -EINTR) return MakeError(Errc::kIo, "poll", -r);
     if (r == 0) return MakeError(Errc::kTimeout, "no datagram from " + Name());
   }
 }
 
-Result<Packet> UdpViscaTransport::Receive(SteadyClock::time_point deadline) {
+Result<Packet> UdpViscaTransport::Receive(TimePoint deadline) {
   for (;;) {
     auto d = ReceiveDatagram(deadline);
     if (!d) return std::unexpected(d.error());

@@ -25,29 +25,32 @@ class ViscaTransport {
   virtual bool IsOpen() const = 0;
   // Reopens a lost link within the deadline; true when it was (re)opened just now, so the
   // driver must run its initialisation again.
-  virtual Result<bool> EnsureOpen(SteadyClock::time_point deadline) = 0;
+  virtual Result<bool> EnsureOpen(TimePoint deadline) = 0;
   virtual Result<void> Send(const Packet& packet) = 0;
   // Sends the last packet again, as the same message (same sequence number over IP).
   virtual Result<void> Retransmit() = 0;
   // The next packet from the camera, or kTimeout at the deadline.
-  virtual Result<Packet> Receive(SteadyClock::time_point deadline) = 0;
+  virtual Result<Packet> Receive(TimePoint deadline) = 0;
   virtual void DropInput() = 0;  // stale bytes/datagrams before a new transaction
   virtual bool is_ip() const = 0;
+  // The clock every deadline given to this transport is a point on (the driver's clock too).
+  virtual Clock& clock() const = 0;
 };
 
 class SerialViscaTransport final : public ViscaTransport {
  public:
-  explicit SerialViscaTransport(SerialConfig config, SerialIo& io = SystemSerialIo());
+  explicit SerialViscaTransport(SerialConfig config, SerialIo& io = SystemSerialIo(), Clock* clock = &MonotonicClock());
   std::string Name() const override { return port_.config().path; }
   Result<void> Open() override;
   void Close() override { port_.Close(); }
   bool IsOpen() const override { return port_.IsOpen(); }
-  Result<bool> EnsureOpen(SteadyClock::time_point deadline) override;
+  Result<bool> EnsureOpen(TimePoint deadline) override;
   Result<void> Send(const Packet& packet) override;
   Result<void> Retransmit() override { return Send(last_); }
-  Result<Packet> Receive(SteadyClock::time_point deadline) override;
+  Result<Packet> Receive(TimePoint deadline) override;
   void DropInput() override;
   bool is_ip() const override { return false; }
+  Clock& clock() const override { return port_.clock(); }
   SerialPort& port() { return port_; }
 
  private:
@@ -64,25 +67,27 @@ struct UdpOptions {
 
 class UdpViscaTransport final : public ViscaTransport {
  public:
-  explicit UdpViscaTransport(UdpOptions options);
+  explicit UdpViscaTransport(UdpOptions options, Clock* clock = &MonotonicClock());
   std::string Name() const override { return options_.host + ":" + std::to_string(options_.port); }
   Result<void> Open() override;  // connects and sends the control RESET (sequence 0)
   void Close() override { fd_.reset(); }
   bool IsOpen() const override { return fd_.valid(); }
-  Result<bool> EnsureOpen(SteadyClock::time_point deadline) override;
+  Result<bool> EnsureOpen(TimePoint deadline) override;
   Result<void> Send(const Packet& packet) override;
   Result<void> Retransmit() override;
-  Result<Packet> Receive(SteadyClock::time_point deadline) override;
+  Result<Packet> Receive(TimePoint deadline) override;
   void DropInput() override;
   bool is_ip() const override { return true; }
+  Clock& clock() const override { return *clock_; }
   uint32_t sequence() const { return sequence_; }
   int retransmissions() const { return retransmissions_; }
 
  private:
   Result<void> SendDatagram(const std::vector<uint8_t>& d);
-  Result<std::vector<uint8_t>> ReceiveDatagram(SteadyClock::time_point deadline);
+  Result<std::vector<uint8_t>> ReceiveDatagram(TimePoint deadline);
 
   UdpOptions options_;
+  Clock* clock_;
   UniqueFd fd_;
   uint32_t sequence_ = 0;
   std::vector<uint8_t> last_datagram_;

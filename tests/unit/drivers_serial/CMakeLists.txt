@@ -9,7 +9,7 @@ ptzcal_add_test(drivers_serial_fuzz_test
   DEPS ptzcal_drivers_pelco_d ptzcal_drivers_visca)
 
 ptzcal_add_test(drivers_serial_port_test
-  SRCS serial_port_test.cpp
+  SRCS serial_port_test.cpp wire_log_test.cpp
   DEPS ptzcal_serial_port)
 
 ptzcal_add_test(drivers_serial_pelco_d_driver_test
@@ -29,3 +29,8 @@ ptzcal_add_test(drivers_serial_replay_test
   SRCS replay_test.cpp
   DEPS ptzcal_drivers_pelco_d ptzcal_drivers_visca ptzcal_drivers_sim)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/replay/serial)
+
+# Long timeouts on simulated time (FakeClock): no wall time.
+ptzcal_add_test(drivers_serial_simulated_time_test
+  SRCS simulated_time_test.cpp
+  DEPS ptzcal_drivers_pelco_d ptzcal_drivers_visca ptzcal_serial_port)

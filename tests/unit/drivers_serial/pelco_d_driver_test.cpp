@@ -214,20 +214,20 @@ TEST_F(PelcoDEchoDiscardTest, EchoIsReadBackAndDiscarded) {
   ASSERT_TRUE(driver_->MoveAbsolute(Abs(1.0)));
   f.rs485_echo = false;  // now the echo is missing: a clear error, not a hang
   sim_->SetLinkFaults(f);
-  auto t0 = SteadyClock::now();
+  auto t0 = std::chrono::steady_clock::now();
   auto r = driver_->MoveAbsolute(Abs(2.0));
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, Errc::kTimeout);
-  EXPECT_LT(SteadyClock::now() - t0, std::chrono::seconds(2));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(2));
 }
 
 TEST_F(PelcoDDriverTest, MissingRepliesTimeOutWithinTheBound) {
   LinkFaults f;
   f.mute_replies = 1000;
   sim_->SetLinkFaults(f);
-  auto t0 = SteadyClock::now();
+  auto t0 = std::chrono::steady_clock::now();
   auto p = driver_->Position();
-  auto took = SteadyClock::now() - t0;
+  auto took = std::chrono::steady_clock::now() - t0;
   ASSERT_FALSE(p);
   EXPECT_EQ(p.error().code, Errc::kTimeout);
   // 3 attempts x 60 ms, plus scheduling slack.

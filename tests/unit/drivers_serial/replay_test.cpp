@@ -139,8 +139,8 @@ TEST_P(ReplayTest, DriverExchangesExactlyTheTranscript) {
     for (const auto& l : step.lines) {
       if (l.kind == TranscriptLine::Kind::kSend) {
         // Bytes of several '>' lines may arrive in one read: keep what is beyond this line.
-        auto deadline = SteadyClock::now() + std::chrono::seconds(2);
-        while (rx.size() < l.bytes.size() && SteadyClock::now() < deadline) {
+        auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+        while (rx.size() < l.bytes.size() && std::chrono::steady_clock::now() < deadline) {
           auto more = testing::DrainMaster(pty->master(), 20);
           rx.insert(rx.end(), more.begin(), more.end());
         }

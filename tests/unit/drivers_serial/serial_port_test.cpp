@@ -23,14 +23,14 @@ namespace {
 using Bytes = std::vector<uint8_t>;
 using std::chrono::milliseconds;
 
-SteadyClock::time_point In(int ms) { return SteadyClock::now() + milliseconds(ms); }
+std::chrono::steady_clock::time_point In(int ms) { return std::chrono::steady_clock::now() + milliseconds(ms); }
 
 Bytes ReadMaster(int fd, size_t n, int timeout_ms) {
   Bytes out;
   auto deadline = In(timeout_ms);
-  while (out.size() < n && SteadyClock::now() < deadline) {
+  while (out.size() < n && std::chrono::steady_clock::now() < deadline) {
     pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, RemainingMs(deadline)) <= 0) break;
+    if (::poll(&p, 1, MonotonicClock().MsUntil(deadline)) <= 0) break;
     uint8_t buf[256];
     ssize_t r = ::read(fd, buf, sizeof buf);
     if (r > 0) out.insert(out.end(), buf, buf + r);
@@ -164,9 +164,9 @@ TEST(SerialPortTest, ReadTimesOutAtTheDeadline) {
   SerialPort port(c);
   ASSERT_TRUE(port.Open());
   uint8_t buf[8];
-  auto t0 = SteadyClock::now();
+  auto t0 = std::chrono::steady_clock::now();
   auto r = port.ReadSome(buf, In(50));
-  auto waited = SteadyClock::now() - t0;
+  auto waited = std::chrono::steady_clock::now() - t0;
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, Errc::kTimeout);
   EXPECT_GE(waited, milliseconds(45));
@@ -204,10 +204,10 @@ TEST(SerialPortTest, HangUpIsDeviceGoneAndReconnectsThroughTheStableLink) {
   EXPECT_FALSE(port.IsOpen());
   EXPECT_TRUE(port.lost());
   // Still gone: EnsureOpen gives up at its deadline.
-  auto t0 = SteadyClock::now();
+  auto t0 = std::chrono::steady_clock::now();
   auto e = port.EnsureOpen(In(60));
   EXPECT_FALSE(e);
-  EXPECT_LT(SteadyClock::now() - t0, milliseconds(1000));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, milliseconds(1000));
   // The adapter re-enumerates under a new name; the by-id style link follows it.
   auto again = Pty::Create();
   ASSERT_TRUE(again);

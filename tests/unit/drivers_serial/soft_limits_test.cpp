@@ -78,9 +78,9 @@ TEST(SoftLimitsTest, ContinuousMoveWithoutPositionNeedsAMaximumDuration) {
   ASSERT_TRUE(timed.Open());
   ASSERT_TRUE(timed.MoveContinuous(Cont(0.5)));
   EXPECT_TRUE(timed.continuous_active());
-  auto t0 = SteadyClock::now();
+  auto t0 = std::chrono::steady_clock::now();
   ASSERT_TRUE(WaitFor([&] { return timed.Service().value_or(false); }, 1000));
-  EXPECT_GE(SteadyClock::now() - t0, std::chrono::milliseconds(50));
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(50));
   auto sent = DrainMaster(pty->master(), 50);
   auto stop = pelco_d::Stop(1).Bytes();
   ASSERT_GE(sent.size(), 14u);

@@ -163,10 +163,10 @@ TEST_P(ViscaD70Test, StopAndDrivesNeverCarryAZeroSpeed) {
 TEST_P(ViscaD70Test, StopCancelsTheOlderCommandWhenBothSocketsAreBusy) {
   ASSERT_TRUE(driver_->MoveAbsolute(Abs(150.0, 80.0, std::nullopt, 0x7A00, 0.05)));
   ASSERT_EQ(driver_->in_flight(), 2);
-  auto t0 = SteadyClock::now();
+  auto t0 = std::chrono::steady_clock::now();
   auto r = driver_->Stop();
   ASSERT_TRUE(r) << r.error().ToString();
-  EXPECT_LT(SteadyClock::now() - t0, std::chrono::milliseconds(1000)) << "stop waited behind the move";
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(1000)) << "stop waited behind the move";
   auto idle = driver_->WaitIdle(3000);
   (void)idle;  // the cancelled move reports "command cancelled"
   EXPECT_LT(sim_->pan_counts(), 150 * 1200 / 90);
@@ -205,18 +205,18 @@ TEST_P(ViscaD70Test, MissingCompletionTimesOutLateCompletionSucceeds) {
   f.missing_completions = 1;
   sim_->SetFaults(f);
   ASSERT_TRUE(driver_->MoveAbsolute(Abs(5.0, 0.0)));
-  auto t0 = SteadyClock::now();
+  auto t0 = std::chrono::steady_clock::now();
   // A short wait (a caller polling in slices) times out without forgetting the command.
   auto r = driver_->WaitIdle(300);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, Errc::kTimeout);
-  EXPECT_LT(SteadyClock::now() - t0, std::chrono::milliseconds(1000));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(1000));
   // Past completion_timeout_ms (3 s in this fixture) from sending, the completion counts as lost:
   // the wait ends there, not at the caller's longer deadline.
   r = driver_->WaitIdle(10000);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, Errc::kTimeout);
-  EXPECT_LT(SteadyClock::now() - t0, std::chrono::milliseconds(4500));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(4500));
   // The driver forgets the lost command and resynchronises (address set + IF_Clear) before the
   // next one, which then completes even when its completion comes late.
   f = {};
@@ -266,14 +266,14 @@ TEST_P(ViscaD70Test, LinkFaultsEndInRetryOrClearError) {
   lf = {};
   lf.mute_replies = 1000;
   sim_->SetLinkFaults(lf);
-  auto t0 = SteadyClock::now();
+  auto t0 = std::chrono::steady_clock::now();
   auto q = driver_->Position();
   ASSERT_FALSE(q);
   EXPECT_EQ(q.error().code, Errc::kTimeout);
   auto m = driver_->MoveAbsolute(Abs(3.0, 3.0));
   ASSERT_FALSE(m);
   EXPECT_EQ(m.error().code, Errc::kTimeout);
-  EXPECT_LT(SteadyClock::now() - t0, std::chrono::milliseconds(1500));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(1500));
 }
 
 TEST_P(ViscaD70Test, Rs485EchoedCommandsAreNotReplies) {
@@ -416,11 +416,11 @@ TEST(ViscaIpTest, NoCameraIsAClearErrorNotAHang) {
   u.port = ntohs(a.sin_port);
   u.reset_timeout_ms = 50;
   auto d = MakeUdpViscaDriver(u, DriverOptions("evi-d70"));
-  auto t0 = SteadyClock::now();
+  auto t0 = std::chrono::steady_clock::now();
   auto r = d->Open();
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, Errc::kTimeout);
-  EXPECT_LT(SteadyClock::now() - t0, std::chrono::milliseconds(1000));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(1000));
   ::close(fd);
 }
 
