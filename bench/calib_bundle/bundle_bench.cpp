@@ -1,4 +1,4 @@
-// Timings of the rotating-camera bundle (issue 3, item 8): 10 views x 100 points (Hartley's
+// Timings of the rotating-camera bundle: 10 views x 100 points (Hartley's
 // 10-view set-up) and 30 views with about 4,500 observations (a 6 x 5 pan-tilt sweep, the target
 // being < 0.5 s median on 2 cores). Each iteration solves from the same perturbed start.
 #include <benchmark/benchmark.h>

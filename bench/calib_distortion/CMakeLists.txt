@@ -1,4 +1,4 @@
-# Speed of undistortion per model (issue 2: "undistortion of 1e6 points per model").
+# Speed of undistortion per model (target: 1e6 points per model).
 ptzcal_add_benchmark(bench_calib_distortion
   SRCS undistort_bench.cpp
   DEPS ptzcal_calib_core)

@@ -1,4 +1,4 @@
-// Speed of the homography and Hartley closed-form solvers. Targets (issue 2): DLT on 100 points
+// Speed of the homography and Hartley closed-form solvers. Targets: DLT on 100 points
 // under 30 us median. Run with --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 // to get the medians.
 #include <benchmark/benchmark.h>

@@ -198,7 +198,7 @@ int main(int argc, char** argv) {
   }
 
   if (!refine) return 0;
-  // Issue 3 acceptance: bias < 1.5% and RMSE <= 1.15 CRB at 2 and 5 deg, <= 1.3 CRB at 1 deg;
+  // The refinement's targets: bias < 1.5% and RMSE <= 1.15 CRB at 2 and 5 deg, <= 1.3 CRB at 1 deg;
   // CRB about 12% / 6.5% / 3.4% of f0 at 1 / 2 / 5 deg; f0 poorly determined at <= 0.3 deg.
   // Seed set 0 is the acceptance test's; set k starts k million seeds later (disjoint trials).
   KimHongProtocol protocol;

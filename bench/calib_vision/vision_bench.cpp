@@ -1,4 +1,4 @@
-// Speed of the image front end on 640x480 frames (issue 4, items 1-4): rendering a frame,
+// Speed of the image front end on 640x480 frames: rendering a frame,
 // detection and matching per detector, the robust homography per method, line detection and
 // matching. Run: build/bench/calib_vision/calib_vision_bench [--benchmark_repetitions=5].
 #include <benchmark/benchmark.h>

@@ -1,4 +1,4 @@
-// Benchmarks of the serial PTZ drivers (issue 5): decoder throughput in MB/s (Pelco-D stream
+// Benchmarks of the serial PTZ drivers: decoder throughput in MB/s (Pelco-D stream
 // decoder, VISCA framer + reply parser) on a realistic mix of frames and noise, and the latency
 // from a driver call to the last byte of its command arriving on the pty master (no baud pacing
 // on a pty: this is what the driver itself adds).

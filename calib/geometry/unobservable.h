@@ -1,5 +1,5 @@
 // Names of the parameters a camera motion can leave unobservable, as listed in every result of
-// the self-calibration solvers and in the `unobservable` field of `ptzcal selfcal` (issue 2):
+// the self-calibration solvers and in the `unobservable` field of `ptzcal selfcal`:
 // focal (the absolute focal length; the ratio stays), fx, fy, skew, principal_point, distortion,
 // rotation. Hartley Section 12 (exceptional rotations), Kim-Hong Section 2.2 (pure zoom).
 #pragma once

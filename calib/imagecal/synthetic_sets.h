@@ -1,5 +1,5 @@
 // Synthetic pan-tilt(-zoom) image sets with exact ground truth, for the acceptance tests and the
-// benchmark of issue 4 (items 5-7): a reference frame and frames around it on a grid of pan/tilt
+// image self-calibration benchmark: a reference frame and frames around it on a grid of pan/tilt
 // offsets given as fractions of the field of view (Hartley, "Self-calibration of stationary
 // cameras", Section 3: a camera rotating about its centre), rendered by calib/vision's
 // FrameRenderer, optionally with moving objects covering part of every frame.

@@ -1,4 +1,4 @@
-// The mosaic (issue 4, item 6): frames of a rotating camera warped with a calibration into the
+// The mosaic: frames of a rotating camera warped with a calibration into the
 // reference frame or a cylindrical / spherical panorama, overlaps averaged, as Kim & Hong, "A
 // practical self-calibration method of rotating and zooming cameras", Fig. 2 shows its result, so
 // that a user sees at a glance whether the calibration registers the images. The geometry is

@@ -1,4 +1,4 @@
-// Point features and matching for the image front end (issue 4, item 2): OpenCV's SIFT, ORB or
+// Point features and matching for the image front end: OpenCV's SIFT, ORB or
 // AKAZE, nearest-neighbour matching with Lowe's ratio test and a mutual (two-way) check -- the
 // role of the two-way correlation matching of Hartley, "Self-calibration of stationary cameras",
 // Section 9 -- and pyramidal Lucas-Kanade tracking with a forward-backward check for the small

@@ -1,4 +1,4 @@
-// Synthetic PTZ frames with exact ground truth (issue 4, item 1): the setting of Hartley
+// Synthetic PTZ frames with exact ground truth: the setting of Hartley
 // "Self-calibration of stationary cameras" Section 3 and Kim-Hong Section 2 (a camera rotating
 // about its centre, scene at infinity), made into images so that the whole front end (features,
 // robust homographies, lines) and the solvers behind it can be checked end to end.

@@ -1,5 +1,5 @@
 // Line features for Kim & Hong, "Practical self-calibration of pan-tilt cameras", eqs 19-20
-// (issue 4, item 4): segments from OpenCV's line segment detector (cv::createLineSegmentDetector,
+// (the refinement's lines): segments from OpenCV's line segment detector (cv::createLineSegmentDetector,
 // available again in Debian's OpenCV 4.6), matched by proximity after the point homography, then
 // least median of squares over the line matches with Hartley's quadrant sampling (Section 9 of
 // "Self-calibration of stationary cameras", applied to segment midpoints), so that a refinement can

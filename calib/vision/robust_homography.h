@@ -1,4 +1,4 @@
-// Robust homographies between two frames (issue 4, item 3): OpenCV's USAC with the MAGSAC++
+// Robust homographies between two frames: OpenCV's USAC with the MAGSAC++
 // score, and the least-median-of-squares procedure of Hartley, "Self-calibration of stationary
 // cameras", Section 9: random minimal sets of four matches with one match from each of the four
 // equal-sized sets NW, NE, SW, SE of the reference image (split at the median v, then each half at

@@ -1,6 +1,6 @@
 // Zoom model: the intrinsics and distortion of a zoom lens as smooth functions of the raw zoom
 // position, fitted from every zoom setting that was calibrated, so that a calibration can be
-// served for any zoom position (issue 7, "Zoom model").
+// served for any zoom position (docs/protocol.md, `calibration --zoom`).
 //
 // Each parameter is interpolated with a monotone piecewise-cubic Hermite interpolant (Fritsch &
 // Carlson): C1, exact at the calibrated settings, and monotone wherever the data are, so a focal

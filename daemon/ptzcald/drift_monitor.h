@@ -1,4 +1,4 @@
-// Online monitoring (issue 7, "Online monitoring"): frames grabbed before and after a move are
+// Online monitoring: frames grabbed before and after a move are
 // compared with what the committed calibration and the head's reported angles predict. For a
 // camera rotating about its centre the prediction is the infinite homography
 //     x_after ~ K R_after^T R_before K^-1 x_before          (calib/core/rotation.h)

@@ -1,7 +1,7 @@
 // CanIo: the system calls the SocketCAN port makes (socket, bind, setsockopt, read, write, poll,
 // close, and the interface-name lookup), behind one small interface so that tests put a
 // SOCK_SEQPACKET socketpair carrying struct can_frame records behind it
-// (tests/support/can/fake_can_io.h). SocketCAN facts: ../shared/docs/hardware-protocols.md 4.1.
+// (tests/support/can/fake_can_io.h). SocketCAN facts: docs/hardware-protocols.md 4.1.
 //
 // Every call returns the errno as a negative value and stays silent; the caller has the context.
 #pragma once

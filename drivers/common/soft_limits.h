@@ -1,5 +1,5 @@
 // SoftLimitedPtz: a PtzDriver decorator enforcing soft limits from configuration, so the rule
-// "nothing outside the limits is ever sent" is written once for every driver (issue 5, deliver 1).
+// "nothing outside the limits is ever sent" is written once for every driver.
 // An absolute move with any axis outside its limit is refused with kOutOfLimits and no call
 // reaches the wrapped driver. A relative move is turned into the absolute target it means (read
 // from the head's reported position) and checked the same way, so only the position query goes

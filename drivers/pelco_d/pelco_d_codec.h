@@ -5,7 +5,7 @@
 // part-number reply, and a stream decoder that resynchronises on 0xFF but accepts only
 // checksum-valid frames (0xFF also occurs inside frames).
 //
-// Implements ../shared/docs/hardware-protocols.md §2.1-2.9 (frame, command bits, extended table,
+// Implements docs/hardware-protocols.md §2.1-2.9 (frame, command bits, extended table,
 // presets, absolute positioning, replies, resynchronisation). The checksum is the sum of bytes
 // 2..6 modulo 256 (not modulo 100, obs-ptz's bug in §2.10).
 #pragma once

@@ -5,7 +5,7 @@
 // after an idle gap, queries are retried, a lost device is reopened, and a dead-man timer stops a
 // continuous move when no new command arrives in time (Pelco motion latches for > 30 s).
 //
-// Implements ../shared/docs/hardware-protocols.md §2 (and §1 through SerialPort), §7.1-7.5.
+// Implements docs/hardware-protocols.md §2 (and §1 through SerialPort), §7.1-7.5.
 #pragma once
 
 #include <chrono>

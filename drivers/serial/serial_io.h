@@ -1,7 +1,7 @@
 // SerialIo: the system calls a serial driver needs (open, termios, poll, read, write, ioctl),
 // behind a small interface so tests can put a fake behind a SerialPort, in the manner of
 // libcamera's V4L2Device wrapper. The real implementation is the only code of the serial drivers
-// that calls ::read/::write/::ioctl. Hardware facts: ../shared/docs/hardware-protocols.md §1.
+// that calls ::read/::write/::ioctl. Hardware facts: docs/hardware-protocols.md §1.
 //
 // Every call returns a non-negative result or -errno (the errno is returned, never logged here:
 // the first caller with context turns it into a drivers::Error).

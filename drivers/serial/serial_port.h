@@ -5,7 +5,7 @@
 // reading back and discarding our own echo), and reconnection with exponential backoff when the
 // device disappears (read()==0, EIO, ENXIO, ENODEV, POLLHUP/POLLERR).
 //
-// Implements ../shared/docs/hardware-protocols.md §1 (line settings, raw mode, RS-485 echo, USB
+// Implements docs/hardware-protocols.md §1 (line settings, raw mode, RS-485 echo, USB
 // re-enumeration). The path is opened again on every reconnect, so give a stable name
 // (/dev/serial/by-id/..., a udev SYMLINK) and a re-enumerated adapter is found again.
 #pragma once

@@ -6,7 +6,7 @@
 // pty behind the same stable symlink. Everything exchanged can be recorded as a transcript.
 //
 // Used by the driver tests, the `ptzcal ptz --simulate` CLI and (later) the daemon's fake mode;
-// see docs/serial.md. Implements the simulated-camera part of issue 5 (deliver 5).
+// see docs/serial.md. The simulated cameras of the serial drivers.
 #pragma once
 
 #include <chrono>

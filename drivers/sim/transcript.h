@@ -1,5 +1,5 @@
 // Transcripts: the bytes exchanged with a serial PTZ device, one line each, in the syntax of
-// ../shared/docs/style.md: `> 81 01 06 04 FF` (the controller sends), `< 90 41 FF` (the device
+// docs/style.md: `> 81 01 06 04 FF` (the controller sends), `< 90 41 FF` (the device
 // sends), `@ 350ms` (a pause on the device side), `# Key: value` headers and `#` comments. The
 // simulated cameras record them; tests/replay/serial/*.ptzlog are replayed as regression tests
 // (docs/transcripts.md has the format, including the `# Call:` / `# Expect:` lines of a replay).

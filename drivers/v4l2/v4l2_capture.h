@@ -2,7 +2,7 @@
 // libcamera's V4L2VideoDevice: capability check, format negotiation, memory-mapped streaming with a
 // configurable buffer count, non-blocking dequeue with poll and a timeout, sequence gaps counted as
 // drops, conversion to grey/BGR, and recovery from unplug (ENODEV: full teardown, then reopen).
-// Protocol facts: ../shared/docs/hardware-protocols.md sections 5.1-5.6; usage in docs/hardware.md.
+// Protocol facts: docs/hardware-protocols.md sections 5.1-5.6; usage in docs/hardware.md.
 #pragma once
 
 #include <cstdint>

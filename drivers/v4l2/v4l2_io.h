@@ -1,7 +1,7 @@
 // V4l2Io: the system calls the V4L2 capture and UVC PTZ drivers make (open, close, ioctl, mmap,
 // munmap, poll), behind one small interface so that tests put a fake with the kernel's semantics
 // behind them (tests/support/v4l2/fake_v4l2_io.h). Hardware reference: docs/hardware.md and the
-// V4L2 streaming I/O chapter (../shared/docs/hardware-protocols.md section 5).
+// V4L2 streaming I/O chapter (docs/hardware-protocols.md section 5).
 //
 // Every call returns the errno as a negative value and stays silent (libcamera's V4L2Device::ioctl
 // habit): the caller has the context to say what failed.

@@ -6,7 +6,7 @@
 // reply, network change, the broadcast IF_Clear echo); a stream framer; and the 8-byte VISCA over
 // IP header (Sony UDP 52381).
 //
-// Implements ../shared/docs/hardware-protocols.md §3.1-3.9. Speeds are never zero in anything this
+// Implements docs/hardware-protocols.md §3.1-3.9. Speeds are never zero in anything this
 // codec encodes (BRC-300 rejects a zero speed even in the stop packet, §3.7), and the broadcast
 // IF_Clear is 88 01 00 01 FF (not obs-ptz's transposed 88 01 00 10 FF, §3.2).
 #pragma once

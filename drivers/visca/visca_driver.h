@@ -8,7 +8,7 @@
 // after a reconnect or a network-change message. A Stop never waits behind two busy sockets: the
 // older command is cancelled first.
 //
-// Implements ../shared/docs/hardware-protocols.md §3 (3.2 init, 3.3 sockets and errors, 3.7
+// Implements docs/hardware-protocols.md §3 (3.2 init, 3.3 sockets and errors, 3.7
 // units, 3.8 IP, 3.10 pitfalls) and §7.2-7.5.
 #pragma once
 

@@ -1,7 +1,7 @@
 // Per-model VISCA tables: position nibble width, counts per degree and their sign, hardware
 // ranges, speed maxima, zoom full scale and, where the maker publishes it, the zoom
 // position-to-magnification curve. Converting through these tables (never constants) is
-// ../shared/docs/hardware-protocols.md §3.7 and §7.5.
+// docs/hardware-protocols.md §3.7 and §7.5.
 #pragma once
 
 #include <cstdint>

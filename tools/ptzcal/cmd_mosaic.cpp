@@ -1,4 +1,4 @@
-// `ptzcal mosaic IMAGE... --calibration FILE -o mosaic.png` (issue 4, item 6): docs/imagecal.md.
+// `ptzcal mosaic IMAGE... --calibration FILE -o mosaic.png` : docs/imagecal.md.
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 

@@ -25,7 +25,7 @@ ptzcal_add_test(daemon_recalibration_test
   TIMEOUT 900)
 add_dependencies(daemon_recalibration_test ptzcald)
 
-# The SIGKILL series (issue 7): minutes, so its own label, run by .ci/run.
+# The SIGKILL series: minutes, so its own label, run by .ci/run.
 ptzcal_add_test(daemon_fault_test
   SRCS daemon_fault_test.cpp
   DEPS ptzcal_daemon_fixture

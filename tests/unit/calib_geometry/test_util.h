@@ -1,5 +1,5 @@
 // Random configurations shared by the calib_geometry tests: intrinsics and rotations in the
-// ranges of issue 2's acceptance (f 300-3000 px, rotations 1-30 deg).
+// ranges the closed forms are specified for (f 300-3000 px, rotations 1-30 deg).
 #pragma once
 
 #include <Eigen/Geometry>

@@ -1,4 +1,4 @@
-# The 10-set Monte-Carlo runs of issue 4's acceptance list (rendering, SIFT and a bundle per set).
+# The 10-set Monte-Carlo runs of the image self-calibration targets (rendering, SIFT and a bundle per set).
 ptzcal_add_test(calib_imagecal_random_sets_test
   SRCS random_sets_test.cpp
   DEPS ptzcal_calib_imagecal ptzcal_test_support

@@ -1,4 +1,4 @@
-// Shared checks of the image self-calibration tests: random sets as issue 4's acceptance list
+// Shared checks of the image self-calibration tests: random sets as the targets
 // draws them, and the distortion-curve error.
 #pragma once
 

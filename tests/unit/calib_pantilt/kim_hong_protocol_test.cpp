@@ -1,6 +1,6 @@
 // Kim-Hong Section 4.1 protocol (500 x 500, 100 random grid points, f0 = 1000, f1 = 1100,
 // alpha = beta = 0..1 deg step 0.05, noise on both images, 100 trials): the acceptance of
-// issue 2 for the closed forms. The expected figures are the paper's (Fig. 1a/b and its text:
+// the closed forms. The expected figures are the paper's (Fig. 1a/b and its text:
 // the previous method fails up to 0.25 deg at sigma 0.5 and 0.55 deg at sigma 1.0), with the
 // ranges given by the issue, never our own output.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// Issue 3's "Kim-Hong protocol" acceptance for the refinement (Section 3, eq 18): f0 = 1000,
+// The "Kim-Hong protocol" targets for the refinement (Section 3, eq 18): f0 = 1000,
 // f1 = 1100, 100 points, sigma 1.0, 200 trials per angle. The reference figures are the
 // Cramer-Rao bound of the ML problem (checked here against the issue's figures and against an
 // independent dense computation) and the closed form's own error; nothing is copied from the
@@ -124,7 +124,7 @@ INSTANTIATE_TEST_SUITE_P(KimHong, KimHongRefineAtAngle, ::testing::Values(1.0, 2
 
 class KimHongSmallAngle : public ::testing::TestWithParam<double> {};
 
-// Issue 3: "at 0.3 deg and below the result reports f0 as poorly determined (a standard deviation
+// Required: "at 0.3 deg and below the result reports f0 as poorly determined (a standard deviation
 // above 20%) while the mean f1/f0 stays within 0.1% of 1.1". The ratio and the matching error
 // hold at every angle; the flag in every trial holds at 0 and 0.1 deg (5 x 200 trials: always);
 // 0.2 and 0.3 deg are the DISABLED_ test below.

@@ -140,7 +140,7 @@ TEST(SelfcalTest, TwoViewMethodsRecoverTheirModel) {
 TEST(SelfcalTest, BundleRecoversPhysicalHeadExactly) {
   if (!IsAvailable(Method::kRotatingBundle)) GTEST_SKIP() << "rotating-bundle not built";
   // The physical composition is not Kim-Hong's: the closed form is only a start here, and the
-  // bundle must reach the truth (issue 3: 1e-8 relative).
+  // bundle must reach the truth (1e-8 relative).
   SyntheticProblemOptions o = NoiseFree();
   o.composition = Composition::kPhysical;
   o.max_angle_deg = 20.0;
