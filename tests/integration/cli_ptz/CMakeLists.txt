@@ -1,0 +1,6 @@
+# `ptzcal ptz` against the driver table (runs the real binary).
+ptzcal_add_test(cli_ptz_test
+  SRCS cli_ptz_test.cpp
+  DEPS ptzcal_drivers_registry
+  TIMEOUT 120)
+add_dependencies(cli_ptz_test ptzcal)
