@@ -2,10 +2,60 @@
 
 #include "base/log.h"
 
+#include <chrono>
+
 namespace ptzcal::daemon {
+namespace {
+
+// Forwards to the real frame source, starting its stream at the first Grab() after Start() was
+// asked for, and stopping it on Pause().
+class OnDemandStream final : public drivers::FrameSource {
+ public:
+  explicit OnDemandStream(std::unique_ptr<drivers::FrameSource> inner) : inner_(std::move(inner)) {}
+  std::string Name() const override { return inner_->Name(); }
+  drivers::Result<void> Open() override { return inner_->Open(); }
+  void Close() override {
+    Pause();
+    inner_->Close();
+  }
+  bool IsOpen() const override { return inner_->IsOpen(); }
+  drivers::Result<void> Start() override {
+    wanted_ = true;
+    return {};
+  }
+  drivers::Result<void> Stop() override {
+    wanted_ = false;
+    Pause();
+    return {};
+  }
+  drivers::Result<drivers::Frame> Grab(int timeout_ms) override {
+    if (!wanted_) return drivers::MakeError(drivers::Errc::kNotOpen, "the frame source was not started");
+    if (!streaming_) {
+      if (auto r = inner_->Start(); !r) return std::unexpected(r.error());
+      streaming_ = true;
+    }
+    return inner_->Grab(timeout_ms);
+  }
+  int Width() const override { return inner_->Width(); }
+  int Height() const override { return inner_->Height(); }
+  drivers::FrameSourceStats Stats() const override { return inner_->Stats(); }
+
+  void Pause() {
+    if (streaming_) (void)inner_->Stop();
+    streaming_ = false;
+  }
+
+ private:
+  std::unique_ptr<drivers::FrameSource> inner_;
+  bool wanted_ = false;
+  bool streaming_ = false;
+};
+
+}  // namespace
 
 DeviceWorker::DeviceWorker(std::unique_ptr<drivers::PtzDriver> ptz, std::unique_ptr<drivers::FrameSource> frames)
-    : ptz_(std::move(ptz)), frames_(std::move(frames)) {
+    : ptz_(std::move(ptz)) {
+  if (frames) frames_ = std::make_unique<OnDemandStream>(std::move(frames));
   ptz_name_ = ptz_ ? ptz_->Name() : "none";
   frames_name_ = frames_ ? frames_->Name() : "none";
 }
@@ -50,7 +100,15 @@ void DeviceWorker::Run() {
     std::function<void(Devices&)> task;
     {
       std::unique_lock lock(mutex_);
-      cv_.wait(lock, [this] { return stopping_ || !tasks_.empty(); });
+      const bool woken = cv_.wait_for(lock, std::chrono::milliseconds(kStreamIdleMs),
+                                      [this] { return stopping_ || !tasks_.empty(); });
+      if (!woken) {
+        // Nothing asked of the devices for a while: let the camera rest until the next grab.
+        lock.unlock();
+        if (frames_) static_cast<OnDemandStream&>(*frames_).Pause();
+        lock.lock();
+        cv_.wait(lock, [this] { return stopping_ || !tasks_.empty(); });
+      }
       if (stopping_) return;
       task = std::move(tasks_.front());
       tasks_.pop_front();

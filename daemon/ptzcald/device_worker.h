@@ -2,6 +2,10 @@
 // not thread-safe, drivers/ptz_driver.h). The event loop and the recalibration job hand it tasks;
 // each task is one short driver interaction, so a position query from a client interleaves with
 // the steps of a running job instead of waiting for the whole job.
+//
+// The camera streams only while frames are wanted: the frame source's Start() is deferred to the
+// first Grab(), and the stream is stopped once the thread has had no task for kStreamIdleMs, so an
+// idle daemon neither wakes for frames nor converts them.
 #pragma once
 
 #include <condition_variable>
@@ -24,6 +28,8 @@ struct Devices {
 
 class DeviceWorker {
  public:
+  static constexpr int kStreamIdleMs = 3000;
+
   DeviceWorker(std::unique_ptr<drivers::PtzDriver> ptz, std::unique_ptr<drivers::FrameSource> frames);
   ~DeviceWorker();
   DeviceWorker(const DeviceWorker&) = delete;
