@@ -4,8 +4,8 @@
 // mock camera at 640x480. Two configurations:
 //   mock       the default: the mock head and its synthetic camera
 //   real       a real driver (Pelco-D, on the built-in simulated dome on a pty) and the V4L2 frame
-//              source on the fake V4L2 device linked into ptzcald_fakes (tests/integration/daemon)
-// A harness that prints a table beside the targets; build ptzcald and ptzcald_fakes first.
+//              source on the fake V4L2 device linked into ptzcald_v4l2_fake (this folder)
+// A harness that prints a table beside the targets; building daemon_bench builds both daemons.
 #include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
@@ -191,7 +191,7 @@ int main(int argc, char** argv) {
     if (std::string(argv[i]) == "--no-recalibration") recalibrate = false;
   const std::string bin = PTZCAL_BINARY_DIR;
   const Footprint mock = Measure(bin + "/daemon/ptzcald/ptzcald", "", true, recalibrate);
-  const Footprint real = Measure(bin + "/tests/integration/daemon/ptzcald_fakes",
+  const Footprint real = Measure(bin + "/bench/daemon/ptzcald_v4l2_fake",
                                  "[ptz]\ndriver = \"pelco-d\"\nsimulate = \"pelco-d\"\n"
                                  "[frames]\nsource = \"v4l2\"\ndevice = \"/dev/video0\"\n",
                                  false, false);
