@@ -1,10 +1,53 @@
 #include "daemon/ptzcald/frame_solver.h"
 
 #include <algorithm>
+#include <map>
 
 #include "calib/imagecal/image_selfcal.h"
 
 namespace ptzcal::daemon {
+namespace {
+
+// Tracks from the pipeline's inlier matches: features linked by any usable pair are one scene
+// point (union-find over (frame, feature)); a track that holds two features of one frame is
+// inconsistent and dropped.
+std::vector<calib::BundleObservation> TracksOf(const calib::ImageSelfCalResult& r) {
+  std::vector<size_t> offset(r.features.size() + 1, 0);
+  for (size_t f = 0; f < r.features.size(); ++f) offset[f + 1] = offset[f] + r.features[f].points.size();
+  std::vector<size_t> parent(offset.back());
+  for (size_t i = 0; i < parent.size(); ++i) parent[i] = i;
+  auto find = [&](size_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (const calib::ImagePairReport& p : r.pairs) {
+    if (p.status != calib::vision::PairStatus::kOk) continue;
+    for (const calib::vision::Match& m : p.inlier_matches) {
+      const size_t a = find(offset[p.from] + m.index0), b = find(offset[p.to] + m.index1);
+      if (a != b) parent[a] = b;
+    }
+  }
+  std::map<size_t, std::vector<std::pair<int, int>>> members;  // root -> (frame, feature)
+  for (size_t f = 0; f < r.features.size(); ++f)
+    for (size_t k = 0; k < r.features[f].points.size(); ++k) {
+      const size_t root = find(offset[f] + k);
+      members[root].emplace_back(static_cast<int>(f), static_cast<int>(k));
+    }
+  std::vector<calib::BundleObservation> out;
+  int id = 0;
+  for (const auto& [root, list] : members) {
+    if (list.size() < 2) continue;
+    std::vector<int> frames;
+    for (const auto& [f, k] : list) frames.push_back(f);
+    std::sort(frames.begin(), frames.end());
+    if (std::adjacent_find(frames.begin(), frames.end()) != frames.end()) continue;
+    for (const auto& [f, k] : list) out.push_back({f, id, r.features[f].points[k]});
+    ++id;
+  }
+  return out;
+}
+
+}  // namespace
 
 SolveFn MakeFrameSolver() {
   return [](const ZoomSolveInput& input, const RecalibrationSection& plan, const std::atomic<bool>& cancel,
@@ -42,6 +85,7 @@ SolveFn MakeFrameSolver() {
     } else {
       return std::unexpected(std::string("no uncertainty could be computed for the result"));
     }
+    if (input.tracks_out) *input.tracks_out = TracksOf(*r);
     z.rms_px = b.rms_px;
     z.frames = static_cast<int>(r->bundle_frames.size());
     z.pan_scale = input.head ? input.head->pan_scale : b.encoder.pan_scale;

@@ -14,12 +14,14 @@
 #include <atomic>
 #include <expected>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
 
+#include "calib/bundle/rotating_bundle.h"
 #include "daemon/core/calibration_record.h"
 #include "daemon/core/config.h"
 #include "daemon/ptzcald/device_worker.h"
@@ -44,6 +46,10 @@ struct ZoomSolveInput {
   // and the focal length are confounded (image shift = focal x angle); with the head known, the
   // reported angles are corrected through it and its terms held, so the shift pins the focal.
   std::optional<calib::HeadGeometry> head;
+  // When set, the solver leaves here the matched points it used (frame: index into `frames`;
+  // point: a track id local to this setting; the distorted pixel), for the job's joint estimate of
+  // the head over all its settings.
+  std::shared_ptr<std::vector<calib::BundleObservation>> tracks_out;
 };
 
 // Progress inside a solve: stage name, step, total.
