@@ -75,7 +75,7 @@ TEST_F(Bootstrap, AZoomStepTooLargeToMatchIsReportedNotGuessed) {
 
 // The probe at a narrow and a wide lens: image motion over the reported angle.
 class ProbeLens : public Bootstrap, public ::testing::WithParamInterface<double> {};
-INSTANTIATE_TEST_SUITE_P(Lenses, ProbeLens, ::testing::Values(320.0, 700.0, 2431.0));
+INSTANTIATE_TEST_SUITE_P(Lenses, ProbeLens, ::testing::Values(320.0, 700.0, 2431.0, 21000.0));
 
 TEST_P(ProbeLens, FocalFromImageMotionOverReportedAngle) {
   const double f = GetParam();
