@@ -38,6 +38,8 @@ void Dispatch(ServerState& state, int client, std::string_view line);
 
 // Work the loop's timer drives (while something is polled; server.cpp decides when).
 void PollMoveWaiters(ServerState& state);  // commands_head.cpp
+// Answers `call` once the head has settled (for "wait"): `body` with "settled" and "position".
+void StartSettleWait(ServerState& state, const Call& call, std::string command, nlohmann::json body);  // commands_head.cpp
 void PublishPosition(ServerState& state);  // commands_head.cpp: POSITION events for subscribers
 void PollMonitor(ServerState& state);      // drift_watch.cpp
 // Starts a recalibration job; `requester` 0 for the monitor (commands_job.cpp).

@@ -24,6 +24,7 @@ void FinishJob(ServerState& s, JobOutcome outcome) {
   ServerState::Job& job = *s.job;
   if (job.thread.joinable()) job.thread.join();
   nlohmann::json ev{{"job", job.id}, {"state", ToString(outcome.state)}};
+  if (!outcome.timing.empty()) ev["timing"] = outcome.timing;
   if (outcome.state == JobOutcome::State::kDone) {
     CalibrationRecord rec;
     if (s.store.current()) rec = *s.store.current();
@@ -35,6 +36,15 @@ void FinishJob(ServerState& s, JobOutcome outcome) {
     }
     std::sort(rec.zooms.begin(), rec.zooms.end(),
               [](const ZoomCalibration& a, const ZoomCalibration& b) { return a.zoom_raw < b.zoom_raw; });
+    // The head is the latest job's, estimated from its own frames; every setting's encoder scales
+    // are the head's (docs/head.md).
+    if (outcome.head) {
+      rec.head = outcome.head;
+      for (ZoomCalibration& z : rec.zooms) {
+        z.pan_scale = outcome.head->geometry.pan_scale;
+        z.tilt_scale = outcome.head->geometry.tilt_scale;
+      }
+    }
     auto committed = s.store.Commit(rec);
     if (!committed) {
       ev["state"] = "failed";

@@ -1,6 +1,7 @@
 #include "daemon/ptzcald/head_motion.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 namespace ptzcal::daemon {
@@ -43,7 +44,13 @@ drivers::Result<void> MoveApproachingFromBelow(drivers::PtzDriver& ptz, const dr
   if (!now) return std::unexpected(now.error());
   if (auto pre = PrePosition(*now, target, options)) {
     if (auto r = ptz.MoveAbsolute(*pre); !r) return r;
-    if (auto r = ptz.WaitIdle(timeout_ms); !r) return r;
+    // In slices, until the deadline: a driver's WaitIdle may come back early with kTimeout.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    for (;;) {
+      auto r = ptz.WaitIdle(std::min(timeout_ms, 100));
+      if (r) break;
+      if (r.error().code != drivers::Errc::kTimeout || std::chrono::steady_clock::now() >= deadline) return r;
+    }
   }
   return ptz.MoveAbsolute(target);
 }

@@ -24,6 +24,7 @@
 #include "daemon/ptzcald/calibration_store.h"
 #include "daemon/ptzcald/device_worker.h"
 #include "daemon/ptzcald/drift_monitor.h"
+#include "daemon/ptzcald/head_motion.h"
 #include "daemon/ptzcald/recalibration_job.h"
 #include "daemon/ptzcald/work_queue.h"
 
@@ -112,12 +113,17 @@ struct ServerState {
   nlohmann::json last_published_position;
 
   // `move` with "wait": polled until the head reports idle or the deadline passes.
+  // `move` and `center` with "wait": polled until the head reports idle and its reported
+  // position has held still for recalibration.settle_interval_ms (head_motion.h), or the deadline.
   struct MoveWaiter {
     int64_t serial = 0;  // tells apart the waits of one client's pipelined moves
     int client = 0;
     nlohmann::json id;
     int64_t deadline_ms = 0;
     bool query_pending = false;
+    std::string command = "move";                   // the reply's command
+    nlohmann::json body = nlohmann::json::object();  // the reply, before "settled" and "position"
+    std::shared_ptr<SettleTracker> settle;
   };
   std::vector<MoveWaiter> move_waiters;
   int64_t next_move_waiter = 1;

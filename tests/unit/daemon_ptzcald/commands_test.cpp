@@ -37,7 +37,7 @@ TEST(CommandTable, EveryCommandIsFoundAndNamesAreUnique) {
       EXPECT_EQ(FindCommand(e.name), e.handler) << e.name;
     }
   for (const char* documented : {"status", "position", "move", "stop", "recalibrate", "cancel", "calibration",
-                                 "export", "subscribe", "reload", "log-level"})
+                                 "export", "subscribe", "reload", "log-level", "center", "project"})
     EXPECT_TRUE(names.count(documented)) << documented;
   EXPECT_EQ(FindCommand("fly"), nullptr);
 }
@@ -271,6 +271,94 @@ TEST_F(HandlerTest, CancelWithoutAJobAndBadLogLevelsAreRefused) {
   EXPECT_EQ(Ask(R"({"command": "log-level", "level": "loud"})")["code"], "bad-argument");
   EXPECT_EQ(Ask(R"({"command": "log-level", "level": "info", "category": "NoSuchCategory"})")["code"], "not-found");
   EXPECT_EQ(Ask(R"({"command": "reload"})")["reloaded"], false);
+}
+
+// A move that ends decreasing is pre-positioned below its target first; one from below is sent as is.
+TEST_F(HandlerTest, MovesEndWithAnApproachFromBelow) {
+  script_->position = {20.0, 10.0, 0.0, 0.0, false};
+  Build();
+  FakeHead* head = head_;
+  EXPECT_EQ(Ask(R"({"command": "move", "pan_deg": 10, "tilt_deg": 12})")["accepted"], true);
+  EXPECT_EQ(head->moves, 2);  // pan decreases: pre-position, then the target
+  EXPECT_EQ(Ask(R"({"command": "move", "pan_deg": 15})")["accepted"], true);
+  EXPECT_EQ(head->moves, 3);  // from below by more than the approach: one move
+  EXPECT_EQ(Ask(R"({"command": "move", "relative": true, "tilt_deg": -2})")["accepted"], true);
+  EXPECT_EQ(head->moves, 5);
+  json p = Ask(R"({"command": "position"})");
+  EXPECT_DOUBLE_EQ(p["pan_deg"].get<double>(), 15.0);
+  EXPECT_DOUBLE_EQ(p["tilt_deg"].get<double>(), 10.0);
+}
+
+// "wait" answers once the position has also held still for the settle interval.
+TEST_F(HandlerTest, WaitHoldsForTheSettleInterval) {
+  script_->idle_after_polls = 1;
+  options_.config.recalibration.settle_interval_ms = 250;
+  Build();
+  Dispatch(*state_, 1, R"({"id": 7, "command": "move", "pan_deg": 10, "wait": true})");
+  // Idle, but the loop's clock has not moved: no answer yet.
+  out_.RunUntil([&] {
+    PollMoveWaiters(*state_);
+    return false;
+  }, 200);
+  EXPECT_EQ(Replies(1), 0u);
+  ASSERT_TRUE(out_.RunUntil([&] {
+    now_ms_ += 50;
+    PollMoveWaiters(*state_);
+    return Replies(1) == 1;
+  }));
+  EXPECT_GE(now_ms_, 1250);
+  EXPECT_EQ(out_.lines.back().json["settled"], true);
+}
+
+CalibrationRecord PointingRecord() {
+  CalibrationRecord r = Record({Setting(0.0, 0.0, 700.0)});
+  r.zooms[0].intrinsics.cx = 322;
+  r.zooms[0].intrinsics.cy = 238;
+  HeadRecord h;
+  h.geometry = {0.996, 1.003, -0.7, 0.3, 0.2, 0.5};
+  for (auto& u : h.uncertainty) u.stddev = 0.001;
+  r.head = h;
+  return r;
+}
+
+TEST_F(HandlerTest, CenterAndProjectNeedACalibration) {
+  Build();
+  EXPECT_EQ(Ask(R"({"command": "center", "u": 100, "v": 100})")["code"], "no-calibration");
+  EXPECT_EQ(Ask(R"({"command": "project", "pan_deg": 1, "tilt_deg": 0})")["code"], "no-calibration");
+  EXPECT_EQ(Ask(R"({"command": "center", "u": 100})")["code"], "bad-argument");
+  EXPECT_EQ(Ask(R"({"command": "project", "pan_deg": "x", "tilt_deg": 0})")["code"], "bad-argument");
+}
+
+TEST_F(HandlerTest, CenterMovesToThePlannedTargetAndWaits) {
+  script_->position = {10.0, 5.0, 0.0, 0.0, false};
+  Build();
+  ASSERT_TRUE(state_->store.Commit(PointingRecord()));
+  json r = Ask(R"({"id": 3, "command": "center", "u": 500.5, "v": 100.5, "wait": true})");
+  ASSERT_EQ(r["class"], "REPLY") << r.dump();
+  EXPECT_EQ(r["command"], "center");
+  EXPECT_EQ(r["settled"], true);
+  const double pan = r["target"]["pan_deg"], tilt = r["target"]["tilt_deg"];
+  EXPECT_GT(pan, 10.0);   // right of the centre
+  EXPECT_GT(tilt, 5.0);   // above it
+  EXPECT_DOUBLE_EQ(r["position"]["pan_deg"].get<double>(), pan);
+  EXPECT_DOUBLE_EQ(r["position"]["tilt_deg"].get<double>(), tilt);
+  EXPECT_GE(r["predicted_residual_px"].get<double>(), 0.0);
+  // project of the pose just reached is the principal point.
+  json p = Ask(R"({"command": "project", "pan_deg": )" + std::to_string(pan) + R"(, "tilt_deg": )" + std::to_string(tilt) + "}");
+  ASSERT_TRUE(p["pixel"].is_object()) << p.dump();
+  EXPECT_NEAR(p["pixel"]["u"].get<double>(), 322.0, 1e-3);
+  EXPECT_NEAR(p["pixel"]["v"].get<double>(), 238.0, 1e-3);
+  EXPECT_TRUE(Ask(R"({"command": "project", "pan_deg": 150, "tilt_deg": 0})")["pixel"].is_null());
+}
+
+TEST_F(HandlerTest, CenterRefusesAPixelOffTheFrameAndATargetBeyondTheLimitsSendingNothing) {
+  script_->position = {169.5, 0.0, 0.0, 0.0, false};
+  Build();
+  ASSERT_TRUE(state_->store.Commit(PointingRecord()));
+  FakeHead* head = head_;
+  EXPECT_EQ(Ask(R"({"command": "center", "u": 640.5, "v": 100})")["code"], "bad-argument");
+  EXPECT_EQ(Ask(R"({"command": "center", "u": 639, "v": 240})")["code"], "out-of-limits");
+  EXPECT_EQ(head->moves, 0);
 }
 
 }  // namespace

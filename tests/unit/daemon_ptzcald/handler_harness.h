@@ -158,7 +158,9 @@ inline std::string MakeTempDir() {
 // The daemon's state on a fake head, a recording outbox and a temporary state directory.
 class HandlerTest : public ::testing::Test {
  protected:
-  HandlerTest() : dir_(MakeTempDir()) {}
+  // The loop's clock stands still unless a test moves it, so the settle interval is off unless a
+  // test sets it (a settled wait then needs the clock moved by it).
+  HandlerTest() : dir_(MakeTempDir()) { options_.config.recalibration.settle_interval_ms = 0; }
   ~HandlerTest() override {
     if (worker_) worker_->Shutdown();
     state_.reset();
@@ -169,7 +171,9 @@ class HandlerTest : public ::testing::Test {
   void Build() {
     auto store = CalibrationStore::Open(dir_);
     ASSERT_TRUE(store) << store.error().message;
-    worker_ = std::make_unique<DeviceWorker>(std::make_unique<FakeHead>(mu_, script_), nullptr);
+    auto head = std::make_unique<FakeHead>(mu_, script_);
+    head_ = head.get();
+    worker_ = std::make_unique<DeviceWorker>(std::move(head), nullptr);
     worker_->Start();
     state_ = std::make_unique<ServerState>(options_, *worker_, std::move(*store), SolveFn{}, out_);
     state_->now_ms = [this] { return now_ms_; };
@@ -204,6 +208,7 @@ class HandlerTest : public ::testing::Test {
   std::unique_ptr<DeviceWorker> worker_;
   std::unique_ptr<ServerState> state_;
   int64_t now_ms_ = 1000;
+  FakeHead* head_ = nullptr;  // owned by the worker; its move count is read after the answers
 };
 
 }  // namespace ptzcal::daemon::testing
