@@ -25,6 +25,7 @@ void FinishJob(ServerState& s, JobOutcome outcome) {
   if (job.thread.joinable()) job.thread.join();
   nlohmann::json ev{{"job", job.id}, {"state", ToString(outcome.state)}};
   if (!outcome.timing.empty()) ev["timing"] = outcome.timing;
+  if (!outcome.head_error.empty()) ev["head_error"] = outcome.head_error;
   if (outcome.state == JobOutcome::State::kDone) {
     CalibrationRecord rec;
     if (s.store.current()) rec = *s.store.current();

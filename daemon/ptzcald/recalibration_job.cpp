@@ -11,6 +11,7 @@
 #include "daemon/core/log.h"
 #include "daemon/ptzcald/errors.h"
 #include "daemon/ptzcald/head_motion.h"
+#include "daemon/ptzcald/job_head.h"
 #include "daemon/ptzcald/zoom_bootstrap.h"
 
 namespace ptzcal::daemon {
@@ -275,6 +276,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
   };
   std::optional<Chain> chain;
   std::optional<calib::HeadGeometry> job_head;
+  std::vector<JobSetting> job_settings;  // for the joint estimate of the head
 
   for (int zi = 0; zi < nz; ++zi) {
     const double zoom = zooms[zi];
@@ -467,6 +469,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       if (!frame) return abort(Prefixed(where + ": ", frame.error()));
       input.frames.push_back({frame->grey, at->pan_deg, at->tilt_deg, at->zoom, at->zoom_raw});
     }
+    input.tracks_out = std::make_shared<std::vector<calib::BundleObservation>>();
     const auto t_solve = SteadyClock::now();
     auto solved = solve(input, plan, cancel, [&](const std::string& stage, int step, int total_steps) {
       progress(stage, step, total_steps, tag);
@@ -492,6 +495,13 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     }
     out.zooms.push_back(z);
     out.image_size = input.image_size;
+    {
+      JobSetting js;
+      js.calibration = z;
+      for (const CalibrationFrame& f : input.frames) js.reported.emplace_back(f.pan_deg, f.tilt_deg);
+      js.tracks = std::move(*input.tracks_out);
+      job_settings.push_back(std::move(js));
+    }
     if (!job_head) {
       // The widest setting of the job pins the encoder; narrower ones use it.
       job_head = calib::HeadGeometry{};
@@ -515,6 +525,36 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
   progress("return", 1, 1);
   return_home();
   if (cancel) return fail(kCancelledError);
+
+  // The head's own geometry, jointly over every setting of the job (docs/head.md); the settings'
+  // lenses are then the ones solved with the head in the model. A head that cannot be estimated
+  // leaves the record without one, and the JOB event says why.
+  {
+    progress("head", 1, 1);
+    const double quantisation = 1.0 / std::sqrt(12.0);  // a reading rounded to its step
+    const double pan_sigma = cfg.recalibration.prior_sigma_deg > 0 ? cfg.recalibration.prior_sigma_deg
+                             : caps.pan_step_deg > 0              ? caps.pan_step_deg * quantisation
+                                                                  : 0.5;
+    const double tilt_sigma = cfg.recalibration.prior_sigma_deg > 0 ? cfg.recalibration.prior_sigma_deg
+                              : caps.tilt_step_deg > 0             ? caps.tilt_step_deg * quantisation
+                                                                   : 0.5;
+    const auto t_head = SteadyClock::now();
+    auto head = EstimateJobHead(job_settings, out.image_size, plan, pan_sigma, tilt_sigma);
+    solve_s += since(t_head);
+    if (cancel) return fail(kCancelledError);
+    if (head) {
+      out.head = head->head;
+      for (size_t i = 0; i < out.zooms.size() && i < head->zooms.size(); ++i) out.zooms[i] = head->zooms[i];
+      PTZCAL_LOG(kLog, kInfo) << "job " << request.id << ": head pan_scale " << head->head.geometry.pan_scale
+                              << " tilt_scale " << head->head.geometry.tilt_scale << " tilt_offset "
+                              << head->head.geometry.tilt_offset_deg << " collimation " << head->head.geometry.collimation_deg
+                              << " trunnion " << head->head.geometry.trunnion_deg << " roll "
+                              << head->head.geometry.camera_roll_deg << " (noise " << head->pixel_noise_px << " px)";
+    } else {
+      out.head_error = head.error();
+      PTZCAL_LOG(kLog, kWarning) << "job " << request.id << ": no head estimate: " << head.error();
+    }
+  }
   record_timing();
   out.state = JobOutcome::State::kDone;
   return out;

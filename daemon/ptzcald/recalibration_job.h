@@ -86,6 +86,7 @@ struct JobOutcome {
   Error error;  // on kFailed and kCancelled: the code for the JOB event, and the reason
   std::vector<ZoomCalibration> zooms;  // on kDone
   std::optional<HeadRecord> head;      // on kDone, when the frames carried reported angles
+  std::string head_error;              // on kDone without a head: why it could not be estimated
   // Seconds: wall_s, and in it motion_s (the head moving: the plan's pure motion time), settle_s,
   // grab_s, measure_s (the bootstrap's features and registrations), solve_s.
   nlohmann::json timing = nlohmann::json::object();
