@@ -1,6 +1,6 @@
 // ptzcald's commands: one table from the protocol's command names to their handlers, and the
 // dispatch of a request line through it. The handlers live in one file per group:
-//   commands_head.cpp         position, move, stop (the head, through the device thread)
+//   commands_head.cpp         position, move, stop, center, project (the head, through the device thread)
 //   commands_job.cpp          recalibrate, cancel (the recalibration job)
 //   commands_calibration.cpp  calibration, export (the committed record and its zoom model)
 //   commands_admin.cpp        status, subscribe, reload, log-level

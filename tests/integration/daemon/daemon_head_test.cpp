@@ -100,8 +100,7 @@ drivers::SyntheticCamera* DaemonHead::camera_ = nullptr;
 daemon::MockSection* DaemonHead::mock_ = nullptr;
 json* DaemonHead::job_end_ = nullptr;
 
-// Enabled once the bundle estimates the head terms and ptzcald serves center/project.
-TEST_F(DaemonHead, DISABLED_HeadTermsPointingAndProjection) {
+TEST_F(DaemonHead, HeadTermsPointingAndProjection) {
   {
     SCOPED_TRACE("head terms");
     CheckHeadTerms();

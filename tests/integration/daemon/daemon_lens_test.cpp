@@ -59,8 +59,7 @@ class DaemonLens : public ::testing::Test {
   JsonClient c_;
 };
 
-// Enabled once the mock scene carries detail at 21000 px (its texture is 11 px/deg today).
-TEST_F(DaemonLens, DISABLED_ThirtyTimesZoomAtEightSettings) {
+TEST_F(DaemonLens, ThirtyTimesZoomAtEightSettings) {
   const auto truth = Start(
       "[recalibration]\nzoom_settings = [0, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9, 1]\n"
       "[mock]\nzoom_focal_table = [[0, 700], [0.3, 2000], [0.6, 7000], [1, 21000]]\n"
