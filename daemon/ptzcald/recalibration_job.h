@@ -14,12 +14,14 @@
 #include <atomic>
 #include <expected>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
 
+#include "calib/bundle/rotating_bundle.h"
 #include "daemon/core/calibration_record.h"
 #include "daemon/core/config.h"
 #include "daemon/core/error.h"
@@ -45,6 +47,10 @@ struct ZoomSolveInput {
   // and the focal length are confounded (image shift = focal x angle); with the head known, the
   // reported angles are corrected through it and its terms held, so the shift pins the focal.
   std::optional<calib::HeadGeometry> head;
+  // When set, the solver leaves here the matched points it used (frame: index into `frames`;
+  // point: a track id local to this setting; the distorted pixel), for the job's joint estimate of
+  // the head over all its settings.
+  std::shared_ptr<std::vector<calib::BundleObservation>> tracks_out;
 };
 
 // Progress inside a solve: stage name, step, total.
@@ -80,6 +86,7 @@ struct JobOutcome {
   Error error;  // on kFailed and kCancelled: the code for the JOB event, and the reason
   std::vector<ZoomCalibration> zooms;  // on kDone
   std::optional<HeadRecord> head;      // on kDone, when the frames carried reported angles
+  std::string head_error;              // on kDone without a head: why it could not be estimated
   // Seconds: wall_s, and in it motion_s (the head moving: the plan's pure motion time), settle_s,
   // grab_s, measure_s (the bootstrap's features and registrations), solve_s.
   nlohmann::json timing = nlohmann::json::object();
