@@ -31,7 +31,8 @@ std::expected<DriftMeasurement, std::string> MeasureDrift(const DriftInput& in) 
   const ZoomCalibration& c = in.calibration;
   const Eigen::Matrix3d k = c.intrinsics.K();
   // The record's encoder terms mean true = scale * reported + offset (docs/bundle.md).
-  auto orientation = [&](const drivers::PtzPosition& p) {
+  auto orientation = [&](const drivers::PtzPosition& p) -> Eigen::Matrix3d {
+    if (in.head) return in.head->BaseFromCam(p.pan_deg, p.tilt_deg);
     return calib::OrientationFromPanTiltRoll(calib::DegToRad(c.pan_scale * p.pan_deg),
                                              calib::DegToRad(c.tilt_scale * p.tilt_deg), 0.0);
   };

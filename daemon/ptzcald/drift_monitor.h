@@ -13,6 +13,8 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include <optional>
+
 #include "daemon/core/calibration_record.h"
 #include "drivers/ptz_driver.h"
 
@@ -22,6 +24,9 @@ struct DriftInput {
   cv::Mat before, after;  // CV_8UC1
   drivers::PtzPosition position_before, position_after;
   ZoomCalibration calibration;  // at the zoom of both frames (intrinsics, distortion, encoder scales)
+  // The record's head, when it has one: the orientations then come from the whole head model
+  // (calib/head/head_model.h), not the encoder scales alone.
+  std::optional<calib::HeadGeometry> head;
 };
 
 struct DriftMeasurement {

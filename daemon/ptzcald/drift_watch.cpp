@@ -79,7 +79,8 @@ void PollMonitor(ServerState& s) {
         if (!a.frame || !s.store.current()) return;
         auto cal = CalibrationAtRaw(*s.store.current(), p.zoom_raw, s.capabilities);
         if (!cal) return;
-        DriftInput in{w.before.grey, a.frame->grey, w.position_before, p, cal->calibration};
+        DriftInput in{w.before.grey, a.frame->grey, w.position_before, p, cal->calibration, std::nullopt};
+        if (s.store.current()->head) in.head = s.store.current()->head->geometry;
         s.compute.Post([&s, in] {
           auto m = MeasureDrift(in);
           s.out.Post([&s, m] { OnDrift(s, m); });
