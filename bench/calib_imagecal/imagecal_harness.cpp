@@ -146,16 +146,20 @@ int main(int argc, char** argv) {
     hom.push_back(r->timing.homography_s), hom_c.push_back(r->timing.homography_cpu_s);
     sol.push_back(r->timing.solve_s), sol_c.push_back(r->timing.solve_cpu_s);
     tot.push_back(w1 - w0), tot_c.push_back(c1 - c0);
-    our_focal = r->bundle.intrinsics[0].fx;
+    if (!r->bundle) {
+      std::fprintf(stderr, "selfcal: %s\n", r->result.error.c_str());
+      return 1;
+    }
+    our_focal = r->bundle->intrinsics[0].fx;
     pairs_tried = static_cast<int>(r->pairs.size());
     pairs_ok = static_cast<int>(std::count_if(r->pairs.begin(), r->pairs.end(),
                                               [](const ImagePairReport& p) { return p.status == vision::PairStatus::kOk; }));
     tracks = r->num_tracks;
     observations = r->num_observations;
-    iterations = r->bundle.iterations;
+    iterations = r->bundle->iterations;
     our_angle = 0.0;
     for (size_t b = 0; b < r->bundle_frames.size(); ++b)
-      our_angle = std::max(our_angle, AngleErrorDeg(r->bundle.frames[b].ref_from_cam, set->truth[r->bundle_frames[b]].ref_from_cam));
+      our_angle = std::max(our_angle, AngleErrorDeg(r->bundle->frames[b].ref_from_cam, set->truth[r->bundle_frames[b]].ref_from_cam));
     const CvRun c = RunOpenCv(*r, *set);
     cv_ok = cv_ok && c.ok;
     cv_w.push_back(c.wall_s), cv_c.push_back(c.cpu_s);

@@ -221,4 +221,21 @@ struct AnglePriorCostGeneral {
   PriorSpec spec_;
 };
 
+// Weak prior on the principal point of one intrinsics block [fx, fy, skew, cx, cy]:
+// residuals (cx - c.x) * weight and (cy - c.y) * weight.
+struct PrincipalPointPriorCost {
+  PrincipalPointPriorCost(const Eigen::Vector2d& centre, double weight) : centre_(centre), weight_(weight) {}
+  template <typename T>
+  bool operator()(const T* k, T* residual) const {
+    residual[0] = (k[3] - T(centre_.x())) * T(weight_);
+    residual[1] = (k[4] - T(centre_.y())) * T(weight_);
+    return true;
+  }
+  static ceres::CostFunction* Create(const Eigen::Vector2d& centre, double weight) {
+    return new ceres::AutoDiffCostFunction<PrincipalPointPriorCost, 2, 5>(new PrincipalPointPriorCost(centre, weight));
+  }
+  Eigen::Vector2d centre_;
+  double weight_;
+};
+
 }  // namespace ptzcal::calib::bundle_internal

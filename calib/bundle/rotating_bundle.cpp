@@ -172,6 +172,14 @@ Result<void> BundleBuilder::Validate() {
   if (any_encoder && (!o_.prior_sigma_deg || o_.fix_rotations)) {
     return bad("an encoder scale or offset is estimated only together with angle priors");
   }
+  if (o_.principal_point_sigma_px &&
+      !(std::isfinite(*o_.principal_point_sigma_px) && *o_.principal_point_sigma_px > 0.0 &&
+        std::isfinite(o_.principal_point_prior_noise_px) && o_.principal_point_prior_noise_px > 0.0)) {
+    return bad(Cat("principal point prior sigma and noise must be positive (got ", *o_.principal_point_sigma_px, ", ",
+                   o_.principal_point_prior_noise_px, ")"));
+  }
+  if (o_.principal_point_prior_px && !o_.principal_point_prior_px->allFinite())
+    return MakeError(Errc::kNonFinite, "principal point prior centre is not finite");
   if (o_.loss != BundleLoss::kNone && !(std::isfinite(o_.loss_scale_px) && o_.loss_scale_px > 0.0)) {
     return bad("the robust loss scale must be a positive number of pixels");
   }
@@ -415,6 +423,21 @@ Result<void> BundleBuilder::BuildProblem(bool robust_priors) {
     }
     num_reprojection_residuals_ += 2;
   }
+  if (o_.principal_point_sigma_px && !(o_.fixed.cx && o_.fixed.cy)) {
+    const Eigen::Vector2d centre = o_.principal_point_prior_px.value_or(
+        Eigen::Vector2d(0.5 * p_.image_size.width, 0.5 * p_.image_size.height));
+    const double weight = o_.principal_point_prior_noise_px / *o_.principal_point_sigma_px;
+    if (layout_.from_shared[3] || layout_.from_shared[4]) {
+      pr.AddResidualBlock(bundle_internal::PrincipalPointPriorCost::Create(centre, weight), nullptr, shared_k_.data());
+      num_prior_residuals_ += 2;
+    } else {
+      for (int g = 0; g < ng; ++g) {
+        pr.AddResidualBlock(bundle_internal::PrincipalPointPriorCost::Create(centre, weight), nullptr,
+                            group_k_[g].data());
+        num_prior_residuals_ += 2;
+      }
+    }
+  }
   if (use_priors_) {
     const double sigma_rad = DegToRad(*o_.prior_sigma_deg);
     for (size_t f = 0; f < p_.frames.size(); ++f) {
@@ -554,7 +577,9 @@ Result<RotatingBundleResult> BundleBuilder::Run() {
                                          shared_k_.data(), dist_[g].data(), r, rays_[ob.point].data(), px)) {
       return MakeError(Errc::kSolverFailure, Cat("point ", ob.point, " ended behind frame ", ob.frame));
     }
-    sum_sq += (Eigen::Vector2d(px[0], px[1]) - ob.pixel).squaredNorm();
+    const double e2 = (Eigen::Vector2d(px[0], px[1]) - ob.pixel).squaredNorm();
+    sum_sq += e2;
+    res.observation_error_px.push_back(std::sqrt(e2));
   }
   res.rms_px = std::sqrt(sum_sq / num_reprojection_residuals_);
   res.initial_cost = first->initial_cost;

@@ -120,6 +120,16 @@ struct RotatingBundleOptions {
 
   BundleLoss loss = BundleLoss::kNone;
   double loss_scale_px = 1.0;  // Huber / Cauchy scale, pixels (> 0)
+  // A weak prior on the principal point (each group's, or the shared one once): residuals
+  // (cx - prior.x) / sigma * noise and (cy - prior.y) / sigma * noise. Real lenses put the
+  // principal point within a few per cent of the image centre, and a rotating camera pins it only
+  // weakly (Hartley Section 12), so without it a noisy set can drag it hundreds of pixels.
+  // `principal_point_prior_noise_px` is the pixel noise the reprojection residuals carry (e.g. from
+  // a first solve): the covariance is scaled by the residual variance, and this keeps the prior's
+  // information at 1 / sigma^2 after that scaling. nullopt sigma: no prior. Ignored for fixed cx/cy.
+  std::optional<double> principal_point_sigma_px;
+  std::optional<Eigen::Vector2d> principal_point_prior_px;  // nullopt: the image centre
+  double principal_point_prior_noise_px = 1.0;
 
   int max_iterations = 100;
   double function_tolerance = 1e-14;
@@ -179,6 +189,9 @@ struct RotatingBundleResult {
   int num_residuals = 0;
   int num_free_params = 0;       // tangent-space parameters actually estimated
   double residual_variance = 0.0;  // 2 * final_cost / (num_residuals - num_free_params)
+  // Per observation (problem order): the distance in px between the measured pixel and the
+  // projection of its solved ray.
+  std::vector<double> observation_error_px;
 };
 
 // Validates the problem (sizes, indices, finiteness, at least two frames, non-identical points,

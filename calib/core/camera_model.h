@@ -48,6 +48,29 @@ struct Intrinsics {
   }
 };
 
+// OpenCV and ROS put pixel centres at integer coordinates (the top-left pixel's centre is (0, 0));
+// ptzcal puts the origin at the top-left pixel's corner, so that centre is (0.5, 0.5). These are
+// the one conversion between the two, used by every export and every OpenCV call that takes or
+// returns pixel positions or a camera matrix.
+inline constexpr double kOpenCvPixelOffset = 0.5;
+inline Eigen::Vector2d ToOpenCvPixel(const Eigen::Vector2d& ptzcal_px) {
+  return ptzcal_px - Eigen::Vector2d::Constant(kOpenCvPixelOffset);
+}
+inline Eigen::Vector2d FromOpenCvPixel(const Eigen::Vector2d& opencv_px) {
+  return opencv_px + Eigen::Vector2d::Constant(kOpenCvPixelOffset);
+}
+// The same camera in OpenCV's convention: only the principal point moves.
+inline Intrinsics ToOpenCvIntrinsics(Intrinsics k) {
+  k.cx -= kOpenCvPixelOffset;
+  k.cy -= kOpenCvPixelOffset;
+  return k;
+}
+inline Intrinsics FromOpenCvIntrinsics(Intrinsics k) {
+  k.cx += kOpenCvPixelOffset;
+  k.cy += kOpenCvPixelOffset;
+  return k;
+}
+
 // Which of the five intrinsics a method holds to a known value or ties together.
 struct IntrinsicsConstraints {
   bool square_pixels = false;          // fx == fy (and zero skew)

@@ -14,7 +14,6 @@
 #include <time.h>
 
 #include "calib/core/rotation.h"
-#include "calib/pantilt/pan_tilt_closed_form.h"
 
 namespace ptzcal::calib {
 namespace {
@@ -73,15 +72,6 @@ double PredictedOverlap(const Eigen::Matrix3d& h_a_from_b, const ImageSize& size
   return static_cast<double>(inside) / total;
 }
 
-struct UnionFind {
-  std::vector<int> parent;
-  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
-  int Find(int x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  }
-  void Unite(int a, int b) { parent[Find(a)] = Find(b); }
-};
 
 struct Registered {
   int a = 0, b = 0;
@@ -204,7 +194,53 @@ Result<PairOutcome> RegisterOnePair(const PairContext& c, const PairTask& task) 
   return out;
 }
 
+int FrameIndexById(std::span<const ImageFrame> frames, const std::string& id) {
+  for (size_t i = 0; i < frames.size(); ++i)
+    if (frames[i].id == id) return static_cast<int>(i);
+  return -1;
+}
+
+// The matches structure of a matches file (calib/io/matches_file.h) from the registrations: one
+// pair per registration, its inlier matches as pixel rows; the hardware angles and the zoom group
+// of every frame.
+io::MatchProblem MatchesOf(std::span<const ImageFrame> frames, const std::vector<vision::Features>& features,
+                           const std::vector<Registered>& registered, const ImageSize& size) {
+  io::MatchProblem p;
+  p.id = "images";
+  p.image_size = size;
+  for (const ImageFrame& f : frames) p.frames.push_back({f.id, f.pan_deg, f.tilt_deg, static_cast<double>(f.zoom_group)});
+  for (const Registered& r : registered) {
+    io::MatchPair pair{frames[r.a].id, frames[r.b].id, {}};
+    pair.points.reserve(r.inlier_matches.size());
+    for (const vision::Match& m : r.inlier_matches) {
+      const Eigen::Vector2d& xa = features[r.a].points[m.index0];
+      const Eigen::Vector2d& xb = features[r.b].points[m.index1];
+      pair.points.emplace_back(xa.x(), xa.y(), xb.x(), xb.y());
+    }
+    p.pairs.push_back(std::move(pair));
+  }
+  return p;
+}
+
 }  // namespace
+
+selfcal::Options ImageSolveOptions() {
+  selfcal::Options o;
+  o.method = selfcal::Method::kAuto;
+  o.distortion = DistortionModel::kPoly;
+  o.square_pixels = true;
+  o.loss = selfcal::Loss::kHuber;
+  o.loss_scale_px = 2.0;
+  o.head_rotation_model = true;
+  o.reject_outlier_tracks = true;
+  // Image measurements carry noise of a fraction of a pixel, so iterating until the cost changes
+  // by less than 1e-10 of itself moves no parameter by a measurable amount; Ceres' own default
+  // (1e-14) is for exact synthetic data.
+  o.function_tolerance = 1e-10;
+  o.parameter_tolerance = 1e-10;
+  o.num_threads = 0;
+  return o;
+}
 
 Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> frames,
                                                    const ImageSelfCalOptions& options) {
@@ -320,49 +356,52 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
     if (auto r = register_batch(tasks, "match"); !r) return std::unexpected(r.error());
   }
 
-  // 3. Focal lengths from the closed form on each registration with the reference. The "solve"
-  // stage is timed from here (closed form, orientations, tracks, bundle) minus the registrations
-  // of step 5, which count as match and homography.
+  // 3. The closed-form start, from the registrations with the reference, by the solver pipeline
+  // itself (every closed form the data allows, the best on the data): a focal length and an
+  // orientation per frame, to predict which other pairs overlap and to vote against movers. The
+  // "solve" stage is timed from here minus the registrations of step 5.
   auto ts = Clock::now();
   double cs = CpuSeconds();
-  std::vector<double> f0s;
-  std::vector<std::vector<double>> group_focals(groups);
-  std::vector<double> ratio_of(n, 0.0);
-  for (const Registered& r : registered) {
-    std::vector<Eigen::Vector4d> inl;
-    for (const vision::Match& m : r.inlier_matches)
-      inl.emplace_back(features[0].points[m.index0].x(), features[0].points[m.index0].y(),
-                       features[r.b].points[m.index1].x(), features[r.b].points[m.index1].y());
-    auto pt = PanTiltFromPoints(inl, size);
-    if (!pt) continue;
-    ratio_of[r.b] = pt->calibration.focal_ratio;
-    if (pt->calibration.focal_observable) {
-      f0s.push_back(pt->calibration.f0_px);
-      group_focals[frames[r.b].zoom_group].push_back(pt->calibration.fk_px);
-    }
-  }
-  if (f0s.empty()) {
-    std::string why = "no registration with the reference reveals the focal length";
-    if (registered.empty()) why = "no frame could be registered with the reference";
+  if (registered.empty()) {
+    std::string why = "no frame could be registered with the reference";
     for (const ImagePairReport& p : out.pairs)
-      if (p.status != vision::PairStatus::kOk)
-        why += "; " + frames[p.from].id + "-" + frames[p.to].id + ": " + p.reason;
+      if (p.status != vision::PairStatus::kOk) why += "; " + frames[p.from].id + "-" + frames[p.to].id + ": " + p.reason;
     return MakeError(Errc::kDegenerateMotion, why);
   }
-  const double f0 = Median(f0s);
-  group_focals[frames[0].zoom_group].push_back(f0);
-  for (int k = 1; k < n; ++k)  // pure zooms contribute through their ratio
-    if (ratio_of[k] > 0 && group_focals[frames[k].zoom_group].empty()) group_focals[frames[k].zoom_group].push_back(f0 * ratio_of[k]);
-  std::vector<Intrinsics> k_init(groups);
-  for (int g = 0; g < groups; ++g) {
-    if (group_focals[g].empty())
-      return MakeError(Errc::kDegenerateMotion, "zoom group " + std::to_string(g) + ": no frame registered with the reference");
-    k_init[g] = Intrinsics::SquarePixels(Median(group_focals[g]), size.Centre().x(), size.Centre().y());
+  // Kim-Hong's closed form, whose reference focal length is the median over the frames, so that a
+  // registration locked onto a moving object cannot drag the start the vote below relies on.
+  selfcal::Options start_options = options.solve;
+  start_options.method = selfcal::Method::kPanTiltClosedForm;
+  const io::ProblemResult start = selfcal::SolveProblem(MatchesOf(frames, features, registered, size), start_options);
+  if (!start.ok) {
+    std::string why = "no closed form applies to the registrations with the reference: " + start.error;
+    for (const ImagePairReport& p : out.pairs)
+      if (p.status != vision::PairStatus::kOk) why += "; " + frames[p.from].id + "-" + frames[p.to].id + ": " + p.reason;
+    return MakeError(Errc::kDegenerateMotion, why);
   }
-  auto K = [&](int frame) { return k_init[frames[frame].zoom_group].K(); };
-
-  // 4. Orientations relative to the reference: from the registrations, spreading outward.
+  std::vector<std::optional<Eigen::Matrix3d>> k_of(n);
   std::vector<std::optional<Eigen::Matrix3d>> rel(n);  // ref_from_cam relative to frame 0
+  for (const io::FrameResult& f : start.frames) {
+    const int i = FrameIndexById(frames, f.id);
+    if (i < 0) continue;
+    k_of[i] = f.intrinsics.K();
+  }
+  // One camera matrix per zoom group, the median of its frames' focal lengths (frames of a group
+  // the reference did not register take the reference's).
+  for (int g = 0; g < groups; ++g) {
+    std::vector<double> focals;
+    for (int i = 0; i < n; ++i)
+      if (k_of[i] && frames[i].zoom_group == g) focals.push_back((*k_of[i])(0, 0));
+    const Eigen::Matrix3d k_ref = *k_of[0];
+    for (int i = 0; i < n; ++i) {
+      if (frames[i].zoom_group != g) continue;
+      Eigen::Matrix3d k = k_ref;
+      if (!focals.empty()) k(0, 0) = k(1, 1) = Median(focals);
+      k_of[i] = k;
+    }
+  }
+  auto K = [&](int frame) { return *k_of[frame]; };
+  // Orientations from the registrations with the reference under those camera matrices.
   rel[0] = Eigen::Matrix3d::Identity();
   for (const Registered& r : registered)
     if (r.a == 0) rel[r.b] = RelativeRotation(r.h.h_1_from_0, K(0), K(r.b)).transpose();
@@ -452,115 +491,33 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
     }
     registered = std::move(kept);
   }
-  for (bool placed = true; placed;) {
-    placed = false;
-    for (const Registered& r : registered) {
-      if (rel[r.a] && !rel[r.b]) {
-        // x_b ~ H x_a: R_b^T R_a = K_b^-1 H K_a, so R_b = R_a (R_b^T R_a)^T.
-        rel[r.b] = Eigen::Matrix3d(*rel[r.a] * RelativeRotation(r.h.h_1_from_0, K(r.a), K(r.b)).transpose());
-        placed = true;
-      } else if (rel[r.b] && !rel[r.a]) {
-        rel[r.a] = Eigen::Matrix3d(*rel[r.b] * RelativeRotation(r.h.h_1_from_0, K(r.a), K(r.b)));
-        placed = true;
-      }
-    }
-  }
-  std::vector<int> bundle_index(n, -1);
-  for (int i = 0; i < n; ++i) {
-    if (rel[i]) {
-      bundle_index[i] = static_cast<int>(out.bundle_frames.size());
-      out.bundle_frames.push_back(i);
-    } else {
-      out.excluded_frames.push_back(i);
-      out.excluded_reasons.push_back("no usable registration with any placed frame");
-    }
-  }
 
-  // 6. Tracks: matched features joined across pairs; a track holding two features of one frame is
-  // inconsistent and dropped whole.
-  std::vector<int> offset(n + 1, 0);
-  for (int i = 0; i < n; ++i) offset[i + 1] = offset[i] + static_cast<int>(features[i].points.size());
-  UnionFind uf(static_cast<size_t>(offset[n]));
-  for (const Registered& r : registered)
-    for (const vision::Match& m : r.inlier_matches) uf.Unite(offset[r.a] + m.index0, offset[r.b] + m.index1);
-  std::map<int, std::vector<std::pair<int, int>>> tracks;  // root -> (frame, feature)
-  for (const Registered& r : registered) {
-    for (const vision::Match& m : r.inlier_matches) {
-      tracks[uf.Find(offset[r.a] + m.index0)];
-    }
-  }
-  for (int i = 0; i < n; ++i) {
-    if (bundle_index[i] < 0) continue;
-    for (int f = 0; f < static_cast<int>(features[i].points.size()); ++f) {
-      auto it = tracks.find(uf.Find(offset[i] + f));
-      if (it != tracks.end()) it->second.emplace_back(i, f);
-    }
-  }
-  RotatingBundleProblem problem;
-  problem.image_size = size;
-  for (int g = 0; g < groups; ++g) {
-    BundleZoomGroup bg;
-    bg.intrinsics = k_init[g];
-    bg.distortion = Distortion::Identity(options.distortion, 0.0);
-    problem.groups.push_back(bg);
-  }
-  // With hardware angles the reference is placed at its reported orientation, so that frames are
-  // in the head's own frame, where the physical pan-tilt composition holds exactly.
-  const bool have_angles = std::all_of(out.bundle_frames.begin(), out.bundle_frames.end(), [&](int i) {
-    return frames[i].pan_deg.has_value() && frames[i].tilt_deg.has_value();
-  });
-  const Eigen::Matrix3d r0 = have_angles ? OrientationFromPanTiltRoll(DegToRad(*frames[0].pan_deg),
-                                                                      DegToRad(*frames[0].tilt_deg), 0.0)
-                                         : Eigen::Matrix3d::Identity();
-  for (int i : out.bundle_frames) {
-    BundleFrame bf;
-    bf.id = frames[i].id;
-    bf.zoom_group = frames[i].zoom_group;
-    bf.ref_from_cam = r0 * (*rel[i]);
-    if (options.prior_sigma_deg) {
-      bf.pan_deg = frames[i].pan_deg;
-      bf.tilt_deg = frames[i].tilt_deg;
-    }
-    problem.frames.push_back(bf);
-  }
-  int point = 0;
-  for (const auto& [root, members] : tracks) {
-    if (members.size() < 2) continue;
-    bool consistent = true;
-    for (size_t a = 0; a < members.size() && consistent; ++a)
-      for (size_t b = a + 1; b < members.size(); ++b)
-        if (members[a].first == members[b].first) consistent = false;
-    if (!consistent) continue;
-    for (const auto& [frame, f] : members)
-      problem.observations.push_back({bundle_index[frame], point, features[frame].points[f]});
-    ++point;
-  }
-  out.num_tracks = point;
-  out.num_observations = static_cast<int>(problem.observations.size());
-
-  // 7. The bundle.
+  // 6-7. The matches of every kept registration, solved by the one pipeline (chaining, closed
+  // forms, tracks, bundle).
   if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
   progress("solve", 1, 1);
-  RotatingBundleOptions bo;
-  bo.square_pixels = options.square_pixels;
-  bo.zero_skew = options.zero_skew;
-  bo.fixed.cx = bo.fixed.cy = options.fix_principal_point;
-  bo.distortion_model = options.distortion;
-  bo.rotation_model = have_angles ? BundleRotationModel::kPanTilt : BundleRotationModel::kGeneral;
-  bo.prior_sigma_deg = options.prior_sigma_deg;
-  bo.estimate_pan_scale = bo.estimate_tilt_scale = options.prior_sigma_deg && options.estimate_encoder_scale;
-  bo.loss = options.loss;
-  bo.loss_scale_px = options.loss_scale_px;
-  bo.max_iterations = options.max_iterations;
-  bo.num_threads = threads;
-  bo.function_tolerance = options.function_tolerance;
-  bo.parameter_tolerance = options.parameter_tolerance;
-  auto solved = SolveRotatingBundle(problem, bo);
+  out.problem = MatchesOf(frames, features, registered, size);
+  selfcal::Options solve_options = options.solve;
+  if (solve_options.num_threads <= 0) solve_options.num_threads = threads;
+  selfcal::Solution solution = selfcal::Solve(out.problem, solve_options);
+  out.result = std::move(solution.result);
+  out.bundle = std::move(solution.bundle);
+  out.num_tracks = solution.num_tracks;
+  out.num_observations = solution.num_observations;
+  for (const io::FrameResult& f : out.result.frames) out.bundle_frames.push_back(FrameIndexById(frames, f.id));
+  // A frame left out is named with what its pairs reported.
+  for (io::LeftOutFrame& l : out.result.left_out) {
+    const int i = FrameIndexById(frames, l.id);
+    for (const ImagePairReport& p : out.pairs)
+      if ((p.from == i || p.to == i) && p.status != vision::PairStatus::kOk)
+        l.reason += "; " + frames[p.from].id + "-" + frames[p.to].id + ": " + p.reason;
+  }
+  for (const ImagePairReport& p : out.pairs)
+    if (p.status != vision::PairStatus::kOk)
+      out.result.warnings.push_back("pair " + frames[p.from].id + "-" + frames[p.to].id + ": " + p.reason);
   out.timing.solve_s = Seconds(ts, Clock::now());
   out.timing.solve_cpu_s = CpuSeconds() - cs;
   out.features = std::move(features);
-  if (!solved) return std::unexpected(solved.error());
-  out.bundle = std::move(*solved);
   return out;
 }
 

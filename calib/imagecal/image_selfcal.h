@@ -1,12 +1,13 @@
-// Self-calibration from images (issue 4, item 5): frames of a camera rotating about its centre
-// (pan-tilt, possibly at several zoom settings) in, intrinsics and distortion per zoom setting and
-// an orientation per frame out, with their standard deviations. The pipeline is the one of
-// Hartley, "Self-calibration of stationary cameras": point matches between overlapping images
-// (Section 9: features, two-way matching, LMedS with quadrant sampling or MAGSAC++), transforms
-// chained across the images (Section 5.2), a closed-form start (Kim & Hong eqs 12-15 on each pair
-// with the reference, for the focal lengths; the chained homographies for the rotations), and the
-// maximum-likelihood bundle over everything (Section 8, calib/bundle), with the hardware's angles
-// as priors when they are known.
+// Self-calibration from images: frames of a camera rotating about its centre (pan-tilt, possibly
+// at several zoom settings) in, intrinsics and distortion per zoom setting and an orientation per
+// frame out, with their standard deviations. This module is the image front end of Hartley,
+// "Self-calibration of stationary cameras" (Section 9: features, two-way matching, LMedS with
+// quadrant sampling or MAGSAC++, registration of the pairs predicted to overlap, an orientation
+// vote against moving objects). It hands its inlier matches, as the matches structure of
+// calib/io/matches_file.h, to the one solver pipeline, calib/selfcal (Section 5.2 chaining, every
+// closed form the data allows scored on the data, the Section 8 bundle with a robust loss, the
+// hardware angles as priors and the inconsistent tracks removed), so that images and a matches
+// file are solved by the same code.
 #pragma once
 
 #include <opencv2/core/mat.hpp>
@@ -22,6 +23,9 @@
 #include "calib/core/camera_model.h"
 #include "calib/core/distortion.h"
 #include "calib/core/error.h"
+#include "calib/io/matches_file.h"
+#include "calib/io/results_file.h"
+#include "calib/selfcal/selfcal.h"
 #include "calib/vision/features.h"
 #include "calib/vision/robust_homography.h"
 
@@ -34,6 +38,9 @@ struct ImageFrame {
   std::optional<double> tilt_deg;
   int zoom_group = 0;  // frames at the same zoom setting share a group (0 .. groups-1)
 };
+
+// The solver options the image path starts from (see ImageSelfCalOptions::solve).
+selfcal::Options ImageSolveOptions();
 
 struct ImageSelfCalOptions {
   vision::FeatureOptions features{vision::DetectorType::kSift, 2000, 0.0005};
@@ -61,20 +68,10 @@ struct ImageSelfCalOptions {
   // only those predicted to overlap. 1 is what the moving-object acceptance test uses.
   double vote_tolerance_deg = 0.0;
 
-  DistortionModel distortion = DistortionModel::kPoly;
-  bool square_pixels = true;
-  bool zero_skew = true;
-  bool fix_principal_point = false;  // at the image centre
-  std::optional<double> prior_sigma_deg;  // hardware angles as priors (frames that carry them)
-  bool estimate_encoder_scale = false;    // with priors: pan and tilt scale factors
-  BundleLoss loss = BundleLoss::kHuber;
-  double loss_scale_px = 2.0;
-  int max_iterations = 100;
-  // Ceres' stopping rules for the bundle. Image measurements carry noise of a fraction of a
-  // pixel, so iterating until the cost changes by less than 1e-10 of itself moves no parameter
-  // by a measurable amount; the library's own default (1e-14) is for exact synthetic data.
-  double function_tolerance = 1e-10;
-  double parameter_tolerance = 1e-10;
+  // The solver pipeline's options (calib/selfcal/selfcal.h). The image path's defaults: the poly
+  // distortion model, square pixels, a Huber loss of 2 px, the physical head's rotation model when
+  // every frame has hardware angles, and the inconsistent tracks removed after the first solve.
+  selfcal::Options solve = ImageSolveOptions();
 
   // Called between stages and inside long loops, possibly from the worker threads at once (it
   // must be thread-safe); returning true abandons the work (kSolverFailure, "cancelled").
@@ -111,10 +108,14 @@ struct ImageSelfCalTiming {
 };
 
 struct ImageSelfCalResult {
-  RotatingBundleResult bundle;       // groups as in the input; frames: the included ones
-  std::vector<int> bundle_frames;    // bundle frame -> input frame index
-  std::vector<int> excluded_frames;  // input frames with no usable registration
-  std::vector<std::string> excluded_reasons;
+  // The result in the schema of the matches path (docs/output-formats.md): frame ids are the
+  // inputs', every input frame is in `frames` or in `left_out`.
+  io::ProblemResult result;
+  // The matches the front end handed to the solver.
+  io::MatchProblem problem;
+  // The bundle behind the result, when the pipeline ended in it (its frames are result.frames).
+  std::optional<RotatingBundleResult> bundle;
+  std::vector<int> bundle_frames;    // result frame -> input frame index
   std::vector<ImagePairReport> pairs;
   std::vector<vision::Features> features;  // per input frame
   int num_tracks = 0;
@@ -123,9 +124,10 @@ struct ImageSelfCalResult {
 };
 
 // Frame 0 is the reference. Errors: kInvalidArgument (fewer than two frames, empty or mismatched
-// images, bad groups), kDegenerateMotion (no frame could be registered with the reference, or
-// every registration was a pure zoom so no focal length is observable: the report says why per
-// pair), kSolverFailure (cancelled, or the bundle failed), and the bundle's own errors.
+// images, bad groups), kDegenerateMotion (no frame could be registered with the reference: the
+// message names every pair and why), kSolverFailure (cancelled), and the front end's own. A
+// solve that fails or does not converge is not an error here: `result` says so (status
+// "error" or "not-converged"), as the matches path does.
 Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> frames,
                                                    const ImageSelfCalOptions& options);
 

@@ -130,13 +130,25 @@ OpenCvDistortion ToOpenCvDistortion(const Distortion& distortion, const Intrinsi
   return out;
 }
 
+static std::string WarningComments(const CameraCalibrationExport& c) {
+  std::string out;
+  for (const std::string& w : c.warnings) {
+    std::string line;
+    for (char ch : w) line += (ch == '\n' || ch == '\r') ? ' ' : ch;
+    out += "# warning: " + line + "\n";
+  }
+  return out;
+}
+
 std::string ToOpenCvYaml(const CameraCalibrationExport& c) {
   const OpenCvDistortion d = ToOpenCvDistortion(c.distortion, c.intrinsics, c.image_size);
   std::string y = "%YAML:1.0\n---\n";
   y += "# ptzcal calibration of " + QuotedName(c.camera_name) + "\n";
+  y += "# pixel centres at integer coordinates (OpenCV's convention)\n";
+  y += WarningComments(c);
   y += "image_width: " + std::to_string(c.image_size.width) + "\n";
   y += "image_height: " + std::to_string(c.image_size.height) + "\n";
-  y += OpenCvMatrix("camera_matrix", 3, 3, KData(c.intrinsics));
+  y += OpenCvMatrix("camera_matrix", 3, 3, KData(ToOpenCvIntrinsics(c.intrinsics)));
   if (!d.exact) {
     y += "# OpenCV has no \"" + std::string(ToString(c.distortion.model)) +
          "\" model: distortion_coefficients is a least-squares fit of k1, k2, k3 over the image "
@@ -170,7 +182,8 @@ std::string ToOpenCvYaml(const CameraCalibrationExport& c) {
 
 std::string ToRosCameraInfo(const CameraCalibrationExport& c) {
   const OpenCvDistortion d = ToOpenCvDistortion(c.distortion, c.intrinsics, c.image_size);
-  std::string y;
+  std::string y = "# ptzcal calibration; pixel centres at integer coordinates (ROS's convention)\n";
+  y += WarningComments(c);
   if (!d.exact) {
     y += "# ROS has no \"" + std::string(ToString(c.distortion.model)) +
          "\" model: D is a least-squares plumb_bob fit over the image (largest error " +
@@ -179,11 +192,11 @@ std::string ToRosCameraInfo(const CameraCalibrationExport& c) {
   y += "image_width: " + std::to_string(c.image_size.width) + "\n";
   y += "image_height: " + std::to_string(c.image_size.height) + "\n";
   y += "camera_name: " + QuotedName(c.camera_name) + "\n";
-  y += RosMatrix("camera_matrix", 3, 3, KData(c.intrinsics));
+  const Intrinsics k = ToOpenCvIntrinsics(c.intrinsics);
+  y += RosMatrix("camera_matrix", 3, 3, KData(k));
   y += "distortion_model: plumb_bob\n";
   y += RosMatrix("distortion_coefficients", 1, 5, {d.k1, d.k2, d.p1, d.p2, d.k3});
   y += RosMatrix("rectification_matrix", 3, 3, {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0});
-  const Intrinsics& k = c.intrinsics;
   y += RosMatrix("projection_matrix", 3, 4,
                  {k.fx, k.skew, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0});
   return y;

@@ -6,11 +6,16 @@
 // least-squares fit of OpenCV's (k1, k2, k3) radial polynomial over the image, say so in a comment,
 // and (OpenCV YAML only) keep the exact model under our own keys beside it. docs/output-formats.md
 // describes every key.
+//
+// Both formats speak their consumer's pixel convention: pixel centres at integers, so the camera
+// matrix (and ROS's projection matrix) carry cx - 0.5 and cy - 0.5 of ptzcal's intrinsics
+// (calib/core/camera_model.h, ToOpenCvIntrinsics); the calibration given here is in ptzcal's.
 #pragma once
 
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "calib/core/camera_model.h"
 #include "calib/core/distortion.h"
@@ -32,6 +37,9 @@ struct CameraCalibrationExport {
   Distortion distortion;                   // model kNone when there is no distortion estimate
   std::optional<IntrinsicsStddev> stddev;  // written as our own keys when present
   std::optional<double> rms_px;            // reprojection RMS, written as our own key when present
+  // Written as "# warning: ..." comments at the top (e.g. a distortion that could not be
+  // estimated and is written as the model's identity).
+  std::vector<std::string> warnings;
 };
 
 // OpenCV's five-coefficient vector (k1, k2, p1, p2, k3) for a distortion. Exact for none and poly;

@@ -79,7 +79,7 @@ MatchProblem ParseProblem(const json& p, size_t index, ErrorList* errors) {
         errors->Add(prefix, field, "expected an object, got " + internal::DescribeType(f));
         continue;
       }
-      CheckKeys(f, {"id", "pan_deg", "tilt_deg"}, prefix, field, errors);
+      CheckKeys(f, {"id", "pan_deg", "tilt_deg", "zoom"}, prefix, field, errors);
       MatchFrame frame;
       if (!f.contains("id")) {
         errors->Add(prefix, field + ".id", "missing");
@@ -97,6 +97,7 @@ MatchProblem ParseProblem(const json& p, size_t index, ErrorList* errors) {
         }
         (std::string_view(key) == "pan_deg" ? frame.pan_deg : frame.tilt_deg) = v;
       }
+      if (f.contains("zoom")) frame.zoom = internal::GetNumber(f["zoom"], prefix, field + ".zoom", errors);
       problem.frames.push_back(std::move(frame));
     }
   }
@@ -226,6 +227,7 @@ std::string MatchesToJson(const MatchesFile& file) {
       json jf = {{"id", f.id}};
       if (f.pan_deg) jf["pan_deg"] = internal::JsonNumber(*f.pan_deg);
       if (f.tilt_deg) jf["tilt_deg"] = internal::JsonNumber(*f.tilt_deg);
+      if (f.zoom) jf["zoom"] = internal::JsonNumber(*f.zoom);
       out += (fi ? ",\n    " : "") + jf.dump();
     }
     out += "],\n  \"pairs\": [";

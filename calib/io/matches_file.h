@@ -23,6 +23,9 @@ struct MatchFrame {
   std::string id;
   std::optional<double> pan_deg;   // hardware-reported, relative to the first frame
   std::optional<double> tilt_deg;  // (calib/core/rotation.h convention)
+  // Hardware zoom reading: frames with equal values share intrinsics in the bundle; a frame
+  // without one is at the reference's setting. No frame with one: the closed form decides.
+  std::optional<double> zoom = std::nullopt;
 };
 
 struct MatchPair {

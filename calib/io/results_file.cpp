@@ -35,10 +35,11 @@ json StddevJson(const IntrinsicsStddev& s) {
   return j;
 }
 
-json DistortionJson(const Distortion& d) {
+json DistortionJson(const Distortion& d, bool unobservable = false) {
   json j = {{"model", std::string(ToString(d.model))}};
   json c = json::array();
-  for (int i = 0; i < NumDistortionCoeffs(d.model); ++i) c.push_back(JsonNumber(d.coeffs[i]));
+  for (int i = 0; i < NumDistortionCoeffs(d.model); ++i)
+    c.push_back(unobservable ? json(nullptr) : JsonNumber(d.coeffs[i]));
   j["coefficients"] = std::move(c);
   if (d.model == DistortionModel::kPiecewise) j["r2"] = JsonNumber(d.r2);
   return j;
@@ -73,7 +74,7 @@ std::optional<Distortion> ParseDistortion(const json& jd, const std::string& pre
     return std::nullopt;
   }
   for (int c = 0; c < n; ++c)
-    d.coeffs[c] = internal::GetNumber(jd["coefficients"][c], prefix,
+    d.coeffs[c] = jd["coefficients"][c].is_null() ? 0.0 : internal::GetNumber(jd["coefficients"][c], prefix,
                                       field + "coefficients[" + std::to_string(c) + "]", errors)
                       .value_or(0.0);
   if (d.model == DistortionModel::kPiecewise) d.r2 = NumberField(jd, "r2", prefix, field, errors, false);
@@ -91,7 +92,7 @@ bool IsUnobservableName(std::string_view name) {
 std::string ResultsToJson(const ResultsFile& file) {
   ojson results = ojson::array();
   for (const ProblemResult& r : file.results) {
-    ojson jr = {{"id", r.id}, {"status", r.ok ? "ok" : "error"}};
+    ojson jr = {{"id", r.id}, {"status", std::string(r.Status())}};
     if (!r.ok) {
       jr["error"] = r.error;
       if (!r.method.empty()) jr["method"] = r.method;
@@ -104,6 +105,7 @@ std::string ResultsToJson(const ResultsFile& file) {
     const bool no_skew = Has(r.unobservable, "skew");
     const bool no_pp = Has(r.unobservable, "principal_point");
     const bool no_rot = Has(r.unobservable, "rotation");
+    const bool no_dist = Has(r.unobservable, "distortion");
     jr["method"] = r.method;
     jr["rms_px"] = NumberOrNull(r.rms_px, false);
     ojson frames = ojson::array();
@@ -119,7 +121,7 @@ std::string ResultsToJson(const ResultsFile& file) {
                  {"roll_deg", NumberOrNull(f.angles.roll_deg, no_rot)},
                  {"focal_ratio", NumberOrNull(f.focal_ratio, false)}};
       if (f.stddev) jf["stddev"] = StddevJson(*f.stddev);
-      if (f.distortion) jf["distortion"] = DistortionJson(*f.distortion);
+      if (f.distortion) jf["distortion"] = DistortionJson(*f.distortion, no_dist);
       frames.push_back(std::move(jf));
     }
     jr["frames"] = std::move(frames);
@@ -127,7 +129,13 @@ std::string ResultsToJson(const ResultsFile& file) {
     for (std::string_view n : kUnobservableNames)
       if (Has(r.unobservable, n)) unobservable.push_back(std::string(n));
     jr["unobservable"] = std::move(unobservable);
-    if (r.distortion) jr["distortion"] = DistortionJson(*r.distortion);
+    if (r.distortion) jr["distortion"] = DistortionJson(*r.distortion, no_dist);
+    ojson prior_dominated = ojson::array();
+    for (const std::string& n : r.prior_dominated) prior_dominated.push_back(n);
+    jr["prior_dominated"] = std::move(prior_dominated);
+    ojson left_out = ojson::array();
+    for (const LeftOutFrame& l : r.left_out) left_out.push_back(ojson{{"id", l.id}, {"reason", l.reason}});
+    jr["left_out"] = std::move(left_out);
     if (r.termination) jr["termination"] = *r.termination;
     if (!r.warnings.empty()) jr["warnings"] = r.warnings;
     results.push_back(std::move(jr));
@@ -171,11 +179,12 @@ Result<ResultsFile> ParseResults(std::string_view json_text) {
     }
     std::string status;
     if (jr.contains("status")) status = internal::GetString(jr["status"], prefix, "status", &errors).value_or("");
-    if (status != "ok" && status != "error") {
-      errors.Add(prefix, "status", "expected \"ok\" or \"error\"");
+    if (status != "ok" && status != "not-converged" && status != "error") {
+      errors.Add(prefix, "status", "expected \"ok\", \"not-converged\" or \"error\"");
       continue;
     }
-    r.ok = status == "ok";
+    r.ok = status != "error";
+    r.converged = status == "ok";
     if (jr.contains("method")) r.method = internal::GetString(jr["method"], prefix, "method", &errors).value_or("");
     if (!r.ok) {
       if (jr.contains("error")) r.error = internal::GetString(jr["error"], prefix, "error", &errors).value_or("");
@@ -236,6 +245,14 @@ Result<ResultsFile> ParseResults(std::string_view json_text) {
     if (jr.contains("distortion")) r.distortion = ParseDistortion(jr["distortion"], prefix, "distortion.", &errors);
     if (jr.contains("termination"))
       r.termination = internal::GetString(jr["termination"], prefix, "termination", &errors);
+    if (jr.contains("prior_dominated") && jr["prior_dominated"].is_array())
+      for (const json& n : jr["prior_dominated"])
+        if (n.is_string()) r.prior_dominated.push_back(n.get<std::string>());
+    if (jr.contains("left_out") && jr["left_out"].is_array())
+      for (const json& l : jr["left_out"])
+        if (l.is_object() && l.contains("id") && l["id"].is_string())
+          r.left_out.push_back({l["id"].get<std::string>(),
+                                l.contains("reason") && l["reason"].is_string() ? l["reason"].get<std::string>() : ""});
     if (jr.contains("warnings") && jr["warnings"].is_array())
       for (const json& w : jr["warnings"])
         if (w.is_string()) r.warnings.push_back(w.get<std::string>());

@@ -38,9 +38,18 @@ struct FrameResult {
   std::optional<Distortion> distortion;
 };
 
+// An input frame that is not in `frames`, and why.
+struct LeftOutFrame {
+  std::string id;
+  std::string reason;
+};
+
 struct ProblemResult {
   std::string id;
   bool ok = false;
+  // With ok: false when the solver stopped without reporting convergence (status
+  // "not-converged"; the numbers are where it stopped, `termination` says why).
+  bool converged = true;
   std::string error;   // status "error" only
   std::string method;  // the method that produced the numbers (auto resolves to one)
   double rms_px = 0.0;
@@ -49,6 +58,13 @@ struct ProblemResult {
   std::optional<Distortion> distortion;    // written when a method estimated one for all frames
   std::optional<std::string> termination;  // the solver's reason, nonlinear methods only
   std::vector<std::string> warnings;       // e.g. angle priors outvoted by the images
+  std::vector<LeftOutFrame> left_out;      // input frames not in `frames`
+  // Parameters whose estimate is mostly the prior's (e.g. "principal_point": the data cannot pin
+  // it, the weak prior around the image centre holds it).
+  std::vector<std::string> prior_dominated;
+
+  // "ok", "not-converged" or "error".
+  std::string_view Status() const { return !ok ? "error" : converged ? "ok" : "not-converged"; }
 };
 
 struct ResultsFile {
@@ -57,8 +73,8 @@ struct ResultsFile {
 };
 
 // JSON text. Parameters listed as unobservable are written as null (fx and fy for "focal";
-// cx and cy for "principal_point"; pan/tilt/roll for "rotation"), never as a number that looks
-// like a calibration.
+// cx and cy for "principal_point"; pan/tilt/roll for "rotation"; the coefficients for
+// "distortion"), never as a number that looks like a calibration.
 std::string ResultsToJson(const ResultsFile& file);
 
 // Reads a results (or truth) file back; Errc::kParse naming the field on malformed input.

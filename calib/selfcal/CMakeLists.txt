@@ -1,13 +1,7 @@
 # The `ptzcal selfcal` pipeline: matches problem -> closed form (-> refinement) -> result.
 set(PTZCAL_SELFCAL_DEPS ptzcal_calib_core ptzcal_calib_io ptzcal_calib_geometry ptzcal_calib_pantilt
-                         ptzcal_calib_synthetic)
+                         ptzcal_calib_synthetic ptzcal_calib_bundle)
 set(PTZCAL_SELFCAL_DEFS "")
-# The nonlinear methods exist when their libraries were built (folders are added in sorted order,
-# bundle and pantilt before selfcal).
-if(TARGET ptzcal_calib_bundle)
-  list(APPEND PTZCAL_SELFCAL_DEPS ptzcal_calib_bundle)
-  list(APPEND PTZCAL_SELFCAL_DEFS PTZCAL_SELFCAL_HAVE_BUNDLE)
-endif()
 # Kim-Hong's refinement (pan-tilt-refined) is part of ptzcal_calib_pantilt when its source is built.
 get_target_property(PTZCAL_PANTILT_SOURCES ptzcal_calib_pantilt SOURCES)
 if(PTZCAL_PANTILT_SOURCES MATCHES "pan_tilt_refine.cpp")

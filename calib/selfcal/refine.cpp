@@ -11,9 +11,7 @@
 #include "calib/core/rotation.h"
 #include "calib/selfcal/selfcal_internal.h"
 
-#ifdef PTZCAL_SELFCAL_HAVE_BUNDLE
 #include "calib/bundle/rotating_bundle.h"
-#endif
 #ifdef PTZCAL_SELFCAL_HAVE_PANTILT_REFINE
 #include "calib/pantilt/pan_tilt_refine.h"
 #endif
@@ -30,9 +28,9 @@ io::ProblemResult RefineFailure(const io::MatchProblem& p, Method m, const std::
   return r;
 }
 
-#ifdef PTZCAL_SELFCAL_HAVE_BUNDLE
-
-// Union-find over (frame, pixel) observations: every pair row joins its two ends.
+// The one track builder: union-find over (frame, pixel) observations, every pair row joining its
+// two ends. A track that holds two different pixels of one frame is inconsistent (two features
+// matched to one, or a chain through a wrong match) and is dropped whole.
 class Tracks {
  public:
   int Node(int frame, const Eigen::Vector2d& px) {
@@ -49,19 +47,28 @@ class Tracks {
     return a;
   }
   void Join(int a, int b) { parent_[Find(a)] = Find(b); }
-  // Observations with dense point ids; a point seen twice in one frame (an inconsistent file)
-  // keeps its first observation there.
-  std::vector<BundleObservation> Observations() {
-    std::map<int, int> point_of_root;
-    std::map<std::pair<int, int>, bool> seen;
+  // Observations of the consistent tracks, with dense point ids.
+  std::vector<BundleObservation> Observations(int* inconsistent) {
+    std::map<int, std::vector<int>> members;  // root -> observations
+    for (size_t i = 0; i < obs_.size(); ++i) members[Find(static_cast<int>(i))].push_back(static_cast<int>(i));
     std::vector<BundleObservation> out;
-    for (size_t i = 0; i < obs_.size(); ++i) {
-      const int root = Find(static_cast<int>(i));
-      auto [it, inserted] = point_of_root.try_emplace(root, static_cast<int>(point_of_root.size()));
-      if (!seen.try_emplace({it->second, obs_[i].frame}, true).second) continue;
-      BundleObservation o = obs_[i];
-      o.point = it->second;
-      out.push_back(o);
+    int point = 0;
+    *inconsistent = 0;
+    for (const auto& [root, list] : members) {
+      if (list.size() < 2) continue;
+      std::vector<int> frames;
+      for (int i : list) frames.push_back(obs_[i].frame);
+      std::sort(frames.begin(), frames.end());
+      if (std::adjacent_find(frames.begin(), frames.end()) != frames.end()) {
+        ++*inconsistent;
+        continue;
+      }
+      for (int i : list) {
+        BundleObservation o = obs_[i];
+        o.point = point;
+        out.push_back(o);
+      }
+      ++point;
     }
     return out;
   }
@@ -74,8 +81,80 @@ class Tracks {
 
 io::IntrinsicsStddev ToIo(const IntrinsicsStddev& s) { return {s.fx, s.fy, s.skew, s.cx, s.cy}; }
 
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// Zoom groups: with zoom readings, frames of equal zoom (a frame without one: the reference's)
+// share one group, started at the median focal length the closed form gave its frames. Without,
+// frames the closed form gave the same intrinsics share one (constant-K methods give one group;
+// Kim-Hong methods one per distinct focal length).
+std::vector<int> ZoomGroups(const io::MatchProblem& p, const io::ProblemResult& start, DistortionModel model,
+                            std::vector<BundleZoomGroup>* groups) {
+  std::vector<int> group_of(p.frames.size(), -1);
+  const bool have_zoom = std::any_of(p.frames.begin(), p.frames.end(), [](const io::MatchFrame& f) { return f.zoom.has_value(); });
+  if (have_zoom) {
+    std::vector<std::optional<double>> keys;
+    for (size_t k = 0; k < p.frames.size(); ++k) {
+      const std::optional<double> key = p.frames[k].zoom ? p.frames[k].zoom : p.frames[0].zoom;
+      auto at = std::find(keys.begin(), keys.end(), key);
+      group_of[k] = static_cast<int>(at - keys.begin());
+      if (at == keys.end()) keys.push_back(key);
+    }
+    for (size_t g = 0; g < keys.size(); ++g) {
+      std::vector<double> focals;
+      const Intrinsics* first = nullptr;
+      for (size_t k = 0; k < p.frames.size(); ++k) {
+        if (group_of[k] != static_cast<int>(g)) continue;
+        if (!first) first = &start.frames[k].intrinsics;
+        focals.push_back(start.frames[k].intrinsics.fx);
+      }
+      BundleZoomGroup bg;
+      bg.intrinsics = *first;
+      const double f = Median(focals);
+      bg.intrinsics.fy *= f / bg.intrinsics.fx;
+      bg.intrinsics.fx = f;
+      bg.distortion = Distortion::Identity(model, 0.0);
+      groups->push_back(bg);
+    }
+    return group_of;
+  }
+  for (size_t k = 0; k < p.frames.size(); ++k) {
+    const Intrinsics& ik = start.frames[k].intrinsics;
+    for (size_t g = 0; g < groups->size() && group_of[k] < 0; ++g) {
+      const Intrinsics& ig = (*groups)[g].intrinsics;
+      if (std::abs(ik.fx - ig.fx) <= 1e-9 * std::abs(ig.fx) && std::abs(ik.fy - ig.fy) <= 1e-9 * std::abs(ig.fy))
+        group_of[k] = static_cast<int>(g);
+    }
+    if (group_of[k] < 0) {
+      group_of[k] = static_cast<int>(groups->size());
+      BundleZoomGroup g;
+      g.intrinsics = ik;
+      g.distortion = Distortion::Identity(model, 0.0);
+      groups->push_back(g);
+    }
+  }
+  return group_of;
+}
+
+// The tracks to remove after a first solve: those with an observation further from the
+// solution than options.outlier_sigmas robust standard deviations (from the median residual
+// length, which for Gaussian pixel noise of sigma per axis is 1.1774 sigma).
+std::vector<bool> InconsistentTracks(const RotatingBundleProblem& bp, const RotatingBundleResult& br,
+                                     const Options& options, double* sigma_px) {
+  const double sigma = Median(br.observation_error_px) / 1.1774;
+  *sigma_px = sigma;
+  const double threshold = std::max(options.outlier_floor_px, options.outlier_sigmas * sigma);
+  std::vector<bool> bad(br.rays.size(), false);
+  for (size_t i = 0; i < bp.observations.size() && i < br.observation_error_px.size(); ++i)
+    if (br.observation_error_px[i] > threshold) bad[bp.observations[i].point] = true;
+  return bad;
+}
+
 io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& start,
-                            const Options& options) {
+                            const Options& options, Solution* solution) {
   const Method m = Method::kRotatingBundle;
   RotatingBundleProblem bp;
   bp.image_size = p.image_size;
@@ -84,32 +163,24 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
     const int a = p.FrameIndex(q.from), b = p.FrameIndex(q.to);
     for (const Eigen::Vector4d& x : q.points) tracks.Join(tracks.Node(a, x.head<2>()), tracks.Node(b, x.tail<2>()));
   }
-  bp.observations = tracks.Observations();
+  int inconsistent = 0;
+  bp.observations = tracks.Observations(&inconsistent);
+  const std::vector<int> group_of = ZoomGroups(p, start, options.distortion, &bp.groups);
 
-  // Zoom groups: frames the closed form gave the same intrinsics share one (constant-K methods give
-  // one group; Kim-Hong methods one per distinct focal length).
-  std::vector<int> group_of(p.frames.size(), -1);
-  for (size_t k = 0; k < p.frames.size(); ++k) {
-    const Intrinsics& ik = start.frames[k].intrinsics;
-    for (size_t g = 0; g < bp.groups.size() && group_of[k] < 0; ++g) {
-      const Intrinsics& ig = bp.groups[g].intrinsics;
-      if (std::abs(ik.fx - ig.fx) <= 1e-9 * std::abs(ig.fx) && std::abs(ik.fy - ig.fy) <= 1e-9 * std::abs(ig.fy))
-        group_of[k] = static_cast<int>(g);
-    }
-    if (group_of[k] < 0) {
-      group_of[k] = static_cast<int>(bp.groups.size());
-      BundleZoomGroup g;
-      g.intrinsics = ik;
-      g.distortion = Distortion::Identity(options.distortion, 0.0);
-      bp.groups.push_back(g);
-    }
-  }
   const bool fix_rotations = options.fixed.rotation;
+  const bool all_angles = std::all_of(p.frames.begin(), p.frames.end(), [](const io::MatchFrame& f) {
+    return f.pan_deg.has_value() && f.tilt_deg.has_value();
+  });
+  const bool head_model = options.head_rotation_model && all_angles;
+  // With the head's model the reference is placed at its reported orientation, so that the frames
+  // are in the head's own frame, where the physical pan-tilt composition holds exactly.
+  const Eigen::Matrix3d r0 = head_model ? OrientationFromPanTiltRollDeg({*p.frames[0].pan_deg, *p.frames[0].tilt_deg, 0.0})
+                                        : Eigen::Matrix3d::Identity();
   for (size_t k = 0; k < p.frames.size(); ++k) {
     BundleFrame f;
     f.id = p.frames[k].id;
     f.zoom_group = group_of[k];
-    f.ref_from_cam = OrientationFromPanTiltRollDeg(start.frames[k].angles);
+    f.ref_from_cam = r0 * OrientationFromPanTiltRollDeg(start.frames[k].angles);
     f.pan_deg = p.frames[k].pan_deg;
     f.tilt_deg = p.frames[k].tilt_deg;
     if (fix_rotations) {
@@ -130,19 +201,59 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
   bo.shared.skew = bo.shared.cx = bo.shared.cy = true;
   const bool kim_hong_start =
       start.method == ToString(Method::kPanTiltClosedForm) || start.method == ToString(Method::kVaryingFocalLinear);
-  bo.square_pixels = kim_hong_start;
+  bo.square_pixels = options.square_pixels.value_or(kim_hong_start);
   bo.distortion_model = options.distortion;
   bo.fix_distortion = options.fixed.distortion;
-  bo.rotation_model = BundleRotationModel::kGeneral;
+  bo.rotation_model = head_model ? BundleRotationModel::kPanTilt : BundleRotationModel::kGeneral;
   bo.prior_sigma_deg = options.prior_sigma_deg;
+  bo.estimate_pan_scale = bo.estimate_tilt_scale = options.prior_sigma_deg && options.estimate_encoder_scale;
   bo.fix_rotations = fix_rotations;
   bo.loss = options.loss == Loss::kHuber    ? BundleLoss::kHuber
             : options.loss == Loss::kCauchy ? BundleLoss::kCauchy
                                             : BundleLoss::kNone;
   bo.loss_scale_px = options.loss_scale_px;
+  const double pp_sigma = options.principal_point_sigma_px.value_or(DefaultPrincipalPointSigmaPx(p.image_size));
+  if (!options.free_principal_point && !options.fixed.principal_point) bo.principal_point_sigma_px = pp_sigma;
+  bo.max_iterations = options.max_iterations;
+  bo.function_tolerance = options.function_tolerance;
+  bo.parameter_tolerance = options.parameter_tolerance;
+  bo.num_threads = std::max(1, options.num_threads);
 
   auto solved = SolveRotatingBundle(bp, bo);
   if (!solved) return RefineFailure(p, m, solved.error().ToString());
+  int removed = 0;
+  // The second solve, from the first's solution: without the tracks it cannot explain, and with
+  // the principal point prior weighed against the noise the first solve measured.
+  if (options.reject_outlier_tracks || bo.principal_point_sigma_px) {
+    double sigma_px = 0.0;
+    std::vector<bool> bad = InconsistentTracks(bp, *solved, options, &sigma_px);
+    if (!options.reject_outlier_tracks) bad.assign(bad.size(), false);
+    removed = static_cast<int>(std::count(bad.begin(), bad.end(), true));
+    const bool reweigh = bo.principal_point_sigma_px && std::abs(sigma_px - 1.0) > 0.05 && sigma_px > 0.0;
+    if (removed > 0 || reweigh) {
+      RotatingBundleProblem again = bp;
+      again.observations.clear();
+      for (const BundleObservation& o : bp.observations)
+        if (!bad[o.point]) again.observations.push_back(o);
+      again.initial_rays = solved->rays;
+      for (size_t g = 0; g < again.groups.size(); ++g) {
+        again.groups[g].intrinsics = solved->intrinsics[g];
+        again.groups[g].distortion = solved->distortion[g];
+      }
+      for (size_t k = 0; k < again.frames.size(); ++k) again.frames[k].ref_from_cam = solved->frames[k].ref_from_cam;
+      RotatingBundleOptions bo2 = bo;
+      if (sigma_px > 0.0) bo2.principal_point_prior_noise_px = sigma_px;
+      auto second = SolveRotatingBundle(again, bo2);
+      if (second) {
+        // Iterations of both solves count against the limit the caller set.
+        second->iterations += solved->iterations;
+        solved = std::move(second);
+        bp = std::move(again);
+      } else {
+        removed = 0;
+      }
+    }
+  }
   const RotatingBundleResult& br = *solved;
   if (br.frames.size() != p.frames.size() || br.intrinsics.size() != bp.groups.size())
     return RefineFailure(p, m, "solver failure: the bundle returned a result of the wrong shape");
@@ -150,6 +261,7 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
   io::ProblemResult r;
   r.id = p.id;
   r.ok = true;
+  r.converged = br.converged;
   r.method = std::string(ToString(m));
   const double f_ref = br.intrinsics[group_of[0]].fx;
   for (size_t k = 0; k < p.frames.size(); ++k) {
@@ -168,14 +280,28 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
   r.unobservable = br.unobservable;
   for (const std::string& u : start.unobservable)
     if (std::find(r.unobservable.begin(), r.unobservable.end(), u) == r.unobservable.end()) r.unobservable.push_back(u);
+  // The data pins the principal point when its information is at least three times the prior's:
+  // the posterior sd is then below half the prior's sigma.
+  if (bo.principal_point_sigma_px && !br.stddev.empty()) {
+    const IntrinsicsStddev& sd = br.stddev[group_of[0]];
+    if (!sd.cx || !sd.cy || *sd.cx > 0.5 * pp_sigma || *sd.cy > 0.5 * pp_sigma) r.prior_dominated.push_back("principal_point");
+  }
   r.termination = br.termination;
   if (br.priors_outvoted)
     r.warnings.push_back("the hardware angles disagree grossly with the images: their priors were outvoted");
-  if (!br.converged) r.warnings.push_back("the bundle did not report convergence: " + br.termination);
+  if (!br.converged) r.warnings.push_back("the bundle did not converge: " + br.termination);
+  if (inconsistent > 0)
+    r.warnings.push_back(std::to_string(inconsistent) + " tracks left out: each holds two different points of one frame");
+  if (removed > 0)
+    r.warnings.push_back(std::to_string(removed) + " tracks left out: inconsistent with the first solve, solved again without them");
+  if (solution) {
+    solution->bundle = br;
+    solution->num_tracks = br.rays.empty() ? 0 : static_cast<int>(br.rays.size()) - removed;
+    solution->num_observations = static_cast<int>(bp.observations.size());
+    solution->removed_tracks = removed;
+  }
   return r;
 }
-
-#endif  // PTZCAL_SELFCAL_HAVE_BUNDLE
 
 #ifdef PTZCAL_SELFCAL_HAVE_PANTILT_REFINE
 
@@ -240,7 +366,8 @@ io::ProblemResult RunPanTiltRefine(const io::MatchProblem& p, const Links& links
     }
     r.warnings.push_back("f0 is poorly determined: " + why + " for f0 = " + std::to_string(pr.f0_px) + " px");
   }
-  if (!pr.converged) r.warnings.push_back("the refinement did not report convergence: " + pr.termination);
+  r.converged = pr.converged;
+  if (!pr.converged) r.warnings.push_back("the refinement did not converge: " + pr.termination);
   return r;
 }
 
@@ -249,18 +376,15 @@ io::ProblemResult RunPanTiltRefine(const io::MatchProblem& p, const Links& links
 }  // namespace
 
 io::ProblemResult Refine(const io::MatchProblem& p, const Links& links, const io::ProblemResult& start,
-                         Method method, const Options& options) {
+                         Method method, const Options& options, Solution* solution) {
   if (!start.ok) return RefineFailure(p, method, "no closed-form start: " + start.error);
   if (start.frames.size() != p.frames.size())
     return RefineFailure(p, method, "invalid argument: start has the wrong number of frames");
-#ifdef PTZCAL_SELFCAL_HAVE_BUNDLE
-  if (method == Method::kRotatingBundle) return RunBundle(p, start, options);
-#endif
+  if (method == Method::kRotatingBundle) return RunBundle(p, start, options, solution);
 #ifdef PTZCAL_SELFCAL_HAVE_PANTILT_REFINE
   if (method == Method::kPanTiltRefined) return RunPanTiltRefine(p, links, start);
 #endif
   (void)links;
-  (void)options;
   return RefineFailure(p, method, "invalid argument: " + std::string(ToString(method)) +
                                       " is not built in this ptzcal");
 }

@@ -210,13 +210,21 @@ void CheckHardwareAngles(const MatchProblem& p, ProblemResult* r) {
     const io::MatchFrame& f = p.frames[k];
     const auto check = [&](const std::optional<double>& hw, double est, const char* what) {
       if (!hw) return;
-      const double diff = std::abs(*hw - est);
+      const double diff = std::abs(std::remainder(*hw - est, 360.0));
       if (diff > internal::kAngleDisagreementDeg)
         r->warnings.push_back("frame \"" + f.id + "\": hardware " + what + " " + Fmt(*hw) +
                               " disagrees with the images' " + Fmt(est) + " by " + Fmt(diff) + " deg");
     };
-    check(f.pan_deg, r->frames[k].angles.pan_deg, "pan_deg");
-    check(f.tilt_deg, r->frames[k].angles.tilt_deg, "tilt_deg");
+    // Compared relative to the reference: the images see only relative orientations.
+    const io::MatchFrame& ref = p.frames[0];
+    const PanTiltRoll& est0 = r->frames[0].angles;
+    const auto relative = [](const std::optional<double>& hw, const std::optional<double>& hw0, double est0) {
+      return hw && hw0 ? std::optional<double>(*hw - *hw0 + est0) : hw;
+    };
+    if (k > 0) {
+      check(relative(f.pan_deg, ref.pan_deg, est0.pan_deg), r->frames[k].angles.pan_deg, "pan_deg");
+      check(relative(f.tilt_deg, ref.tilt_deg, est0.tilt_deg), r->frames[k].angles.tilt_deg, "tilt_deg");
+    }
   }
 }
 
@@ -264,21 +272,24 @@ Result<Links> LinkFrames(const MatchProblem& p) {
   opts.reference = 0;
   auto chain = ChainTransforms(n, matches, opts);
   if (!chain) return std::unexpected(chain.error());
-  for (size_t i = 0; i < chain->unreachable.size(); ++i) {
-    const int k = chain->unreachable[i];
-    const std::string why = i < chain->unreachable_reasons.size() ? chain->unreachable_reasons[i] : "";
-    return MakeError(Errc::kTooFewPoints, "frame \"" + p.frames[k].id +
-                                              "\" cannot be linked to the reference frame \"" +
-                                              p.frames[0].id + "\": " + why);
-  }
   Links links;
   links.h_from_ref.assign(n, Eigen::Matrix3d::Identity());
   links.carried.assign(n, {});
+  for (size_t i = 0; i < chain->unreachable.size(); ++i) {
+    const int k = chain->unreachable[i];
+    const std::string why = i < chain->unreachable_reasons.size() ? chain->unreachable_reasons[i] : "";
+    links.unreachable.emplace_back(k, "cannot be linked to the reference frame \"" + p.frames[0].id + "\"" +
+                                          (why.empty() ? "" : ": " + why));
+  }
+  if (!links.unreachable.empty()) return links;
   for (int k = 0; k < n; ++k) {
-    if (!chain->transforms[k])
-      return MakeError(Errc::kTooFewPoints, "frame \"" + p.frames[k].id + "\" has no transform");
+    if (!chain->transforms[k]) {
+      links.unreachable.emplace_back(k, "has no transform to the reference frame");
+      continue;
+    }
     links.h_from_ref[k] = chain->transforms[k]->h_from_ref;
   }
+  if (!links.unreachable.empty()) return links;
   // Every match of frame k, carried back to the reference through the other frame's transform:
   // (x_ref, x_k). Matches with the reference itself are carried by the identity, exactly.
   std::vector<Eigen::Matrix3d> ref_from_h(n);
@@ -416,38 +427,54 @@ Result<double> ResultTransferRms(const MatchProblem& p, const ProblemResult& r) 
   return count ? std::sqrt(sum / static_cast<double>(count)) : 0.0;
 }
 
-ProblemResult SolveProblem(const MatchProblem& p, const Options& options) {
-  if (!IsAvailable(options.method))
-    return Failure(p, ToString(options.method), "invalid argument: method not built in this ptzcal");
-  auto links = internal::LinkFrames(p);
-  if (!links) return Failure(p, ToString(options.method), links.error().ToString());
+namespace {
 
+// The problem without the frames in `drop` (and without the pairs that name them).
+MatchProblem WithoutFrames(const MatchProblem& p, const std::vector<int>& drop) {
+  MatchProblem q;
+  q.id = p.id;
+  q.image_size = p.image_size;
+  std::vector<bool> dropped(p.frames.size(), false);
+  for (int k : drop) dropped[k] = true;
+  for (size_t k = 0; k < p.frames.size(); ++k)
+    if (!dropped[k]) q.frames.push_back(p.frames[k]);
+  for (const io::MatchPair& pair : p.pairs) {
+    const int a = p.FrameIndex(pair.from), b = p.FrameIndex(pair.to);
+    if (a >= 0 && b >= 0 && !dropped[a] && !dropped[b]) q.pairs.push_back(pair);
+  }
+  return q;
+}
+
+ProblemResult SolveLinked(const MatchProblem& p, const internal::Links& links, const Options& options,
+                          Solution* solution) {
   switch (options.method) {
     case Method::kPanTiltClosedForm:
     case Method::kVaryingFocalLinear:
     case Method::kRotatingLinear:
     case Method::kTwoViewZeroSkew:
     case Method::kTwoViewSquarePixels:
-      return Finish(p, RunClosedForm(p, *links, options.method));
+      return Finish(p, RunClosedForm(p, links, options.method));
     case Method::kPanTiltRefined:
     case Method::kRotatingBundle: {
       // Kim-Hong's refinement refines their own closed form; the bundle starts from auto's choice.
       ProblemResult start = options.method == Method::kPanTiltRefined
-                                ? Finish(p, RunClosedForm(p, *links, Method::kPanTiltClosedForm))
-                                : internal::BestClosedForm(p, *links);
+                                ? Finish(p, RunClosedForm(p, links, Method::kPanTiltClosedForm))
+                                : internal::BestClosedForm(p, links);
       if (!start.ok) return Failure(p, ToString(options.method), "no closed-form start: " + start.error);
-      return Finish(p, internal::Refine(p, *links, start, options.method, options));
+      return Finish(p, internal::Refine(p, links, start, options.method, options, solution));
     }
     case Method::kAuto: {
-      ProblemResult best = internal::BestClosedForm(p, *links);
-      if (!best.ok || !internal::kHaveBundle) return best;
+      ProblemResult best = internal::BestClosedForm(p, links);
+      if (!best.ok || options.stop_at_closed_form) return best;
       // No rotation (Kim-Hong's pure zoom): the bundle cannot observe more than the ratio the
       // closed form already gives.
       if (std::find(best.unobservable.begin(), best.unobservable.end(), "focal") != best.unobservable.end())
         return best;
-      // Issue 3: with the bundle built, auto is the full pipeline, closed form then bundle.
-      ProblemResult refined = Finish(p, internal::Refine(p, *links, best, Method::kRotatingBundle, options));
+      // auto is the full pipeline: every closed form the data allows, the best on the data, then
+      // the bundle.
+      ProblemResult refined = Finish(p, internal::Refine(p, links, best, Method::kRotatingBundle, options, solution));
       if (!refined.ok) {
+        if (solution) solution->bundle.reset();
         best.warnings.push_back("rotating-bundle failed, closed form reported: " + refined.error);
         return best;
       }
@@ -455,6 +482,87 @@ ProblemResult SolveProblem(const MatchProblem& p, const Options& options) {
     }
   }
   return Failure(p, ToString(options.method), "invalid argument: unknown method");
+}
+
+}  // namespace
+
+double DefaultPrincipalPointSigmaPx(const ImageSize& size) {
+  return kDefaultPrincipalPointSigmaFraction * std::hypot(size.width, size.height);
+}
+
+Solution Solve(const MatchProblem& p, const Options& options) {
+  Solution solution;
+  if (!IsAvailable(options.method)) {
+    solution.result = Failure(p, ToString(options.method), "invalid argument: method not built in this ptzcal");
+    return solution;
+  }
+  auto links = internal::LinkFrames(p);
+  if (!links) {
+    solution.result = Failure(p, ToString(options.method), links.error().ToString());
+    return solution;
+  }
+  if (links->unreachable.empty()) {
+    solution.result = SolveLinked(p, *links, options, &solution);
+    return solution;
+  }
+  // Frames no pair links to the reference are left out, by name, and the rest solved.
+  std::vector<int> drop;
+  std::vector<io::LeftOutFrame> left_out;
+  for (const auto& [k, why] : links->unreachable) {
+    drop.push_back(k);
+    left_out.push_back({p.frames[k].id, why});
+  }
+  const MatchProblem rest = WithoutFrames(p, drop);
+  if (rest.frames.size() < 2) {
+    std::string why = "no frame can be linked to the reference frame \"" + p.frames[0].id + "\"";
+    for (const io::LeftOutFrame& l : left_out) why += "; frame \"" + l.id + "\" " + l.reason;
+    solution.result = Failure(p, ToString(options.method), "too few points: " + why);
+    solution.result.left_out = left_out;
+    return solution;
+  }
+  solution = Solve(rest, options);
+  ProblemResult& r = solution.result;
+  for (const io::LeftOutFrame& l : left_out)
+    r.warnings.insert(r.warnings.begin(), "frame \"" + l.id + "\" left out: " + l.reason);
+  r.left_out.insert(r.left_out.begin(), left_out.begin(), left_out.end());
+  return solution;
+}
+
+ProblemResult SolveProblem(const MatchProblem& p, const Options& options) { return Solve(p, options).result; }
+
+Result<io::CameraCalibrationExport> ExportFrame(const ProblemResult& r, std::string_view frame_id,
+                                                const std::string& camera_name, const ImageSize& image_size,
+                                                std::vector<std::string>* warnings) {
+  if (!r.ok) return MakeError(Errc::kInvalidArgument, "the calibration failed, nothing to export: " + r.error);
+  if (!r.converged)
+    return MakeError(Errc::kInvalidArgument, "the solver did not converge, nothing to export: " +
+                                                 r.termination.value_or("no termination message"));
+  for (const std::string& u : r.unobservable)
+    if (u == "focal" || u == "fx" || u == "fy" || u == "principal_point" || u == "skew")
+      return MakeError(Errc::kInvalidArgument, u + " is unobservable, no camera matrix to export");
+  const FrameResult* frame = nullptr;
+  for (const FrameResult& f : r.frames)
+    if (f.id == frame_id) frame = &f;
+  if (!frame) return MakeError(Errc::kInvalidArgument, "no frame '" + std::string(frame_id) + "' in the result");
+  io::CameraCalibrationExport e;
+  e.camera_name = camera_name;
+  e.image_size = image_size;
+  e.intrinsics = frame->intrinsics;
+  if (frame->distortion) e.distortion = *frame->distortion;
+  else if (r.distortion) e.distortion = *r.distortion;
+  e.stddev = frame->stddev;
+  e.rms_px = r.rms_px;
+  if (std::find(r.unobservable.begin(), r.unobservable.end(), "distortion") != r.unobservable.end()) {
+    e.distortion = Distortion::Identity(e.distortion.model, e.distortion.r2);
+    e.warnings.push_back("the distortion is unobservable from these frames: the " +
+                         std::string(ToString(e.distortion.model)) +
+                         " model's identity (no distortion) is written, not an estimate");
+  }
+  if (std::find(r.prior_dominated.begin(), r.prior_dominated.end(), "principal_point") != r.prior_dominated.end())
+    e.warnings.push_back("the frames do not pin the principal point: cx, cy are mostly the prior around the "
+                         "image centre");
+  if (warnings) warnings->insert(warnings->end(), e.warnings.begin(), e.warnings.end());
+  return e;
 }
 
 namespace internal {

@@ -22,6 +22,7 @@
 #include <string_view>
 #include <vector>
 
+#include "calib/bundle/rotating_bundle.h"
 #include "calib/core/distortion.h"
 #include "calib/core/error.h"
 #include "calib/io/matches_file.h"
@@ -59,6 +60,10 @@ struct FixedParams {
   bool rotation = false;         // at the hardware angles (needs pan_deg/tilt_deg on every frame)
 };
 
+// The principal point's prior sigma when none is given: this fraction of the image diagonal.
+inline constexpr double kDefaultPrincipalPointSigmaFraction = 0.03;
+double DefaultPrincipalPointSigmaPx(const ImageSize& size);
+
 struct Options {
   Method method = Method::kAuto;
   // Nonlinear methods only: the distortion model estimated (rotating-bundle) and the angle priors.
@@ -67,6 +72,32 @@ struct Options {
   FixedParams fixed;
   Loss loss = Loss::kNone;
   double loss_scale_px = 1.0;
+
+  // The bundle's weak prior on the principal point, centred on the image centre: sigma in px
+  // (nullopt: kDefaultPrincipalPointSigmaFraction of the diagonal). free_principal_point drops it.
+  std::optional<double> principal_point_sigma_px;
+  bool free_principal_point = false;
+  // The bundle's fy == fx; nullopt: as the closed-form start assumed (the Kim-Hong forms do).
+  std::optional<bool> square_pixels;
+  // When every frame carries pan_deg and tilt_deg: the bundle models the physical head
+  // (R_y(pan) R_x(tilt), no roll) with the reference at its reported orientation, so the
+  // solved angles are the head's own. Otherwise a general rotation relative to the reference.
+  bool head_rotation_model = false;
+  // With angle priors: per-axis encoder scale factors estimated with everything else.
+  bool estimate_encoder_scale = false;
+  // After the first bundle solve, a track with an observation further from the solution than
+  // outlier_sigmas robust standard deviations of the residuals (and at least outlier_floor_px)
+  // is removed and the bundle solved again from there.
+  bool reject_outlier_tracks = true;
+  double outlier_sigmas = 4.0;
+  double outlier_floor_px = 1.0;
+  // auto only: report the best closed form and stop (the start the bundle would refine).
+  bool stop_at_closed_form = false;
+  // Ceres' stopping rules and threads for the bundle.
+  int max_iterations = 100;
+  double function_tolerance = 1e-14;
+  double parameter_tolerance = 1e-12;
+  int num_threads = 1;
 };
 
 // Parses the `--fix` list: comma-separated names from focal, skew, principal-point, distortion,
@@ -75,9 +106,32 @@ Result<FixedParams> ParseFixList(std::string_view list);
 // "none", "huber:S" or "cauchy:S" with S > 0 in px (S defaults to 1).
 Result<std::pair<Loss, double>> ParseLoss(std::string_view text);
 
-// Solves one problem. Never fails as a whole: a problem the method cannot solve comes back with
-// ok = false and the reason in `error` (the other problems of a file are solved regardless).
+// What a solve produced beside its result: the bundle behind it (methods that end in it; its
+// frames are the result's, in order) and the tracks it used.
+struct Solution {
+  io::ProblemResult result;
+  std::optional<RotatingBundleResult> bundle;
+  int num_tracks = 0;
+  int num_observations = 0;
+  int removed_tracks = 0;  // inconsistent after the first solve (reject_outlier_tracks)
+};
+
+// Solves one problem: the closed forms on Hartley's chaining of the pairs (calib/geometry/
+// chaining.h), then the bundle on the tracks the pairs make. Never fails as a whole: a problem
+// the method cannot solve comes back with ok = false and the reason in `error`. Frames that
+// cannot be linked to the reference are left out (result.left_out, with a warning naming each).
+Solution Solve(const io::MatchProblem& problem, const Options& options);
+// Solve(problem, options).result (the other problems of a file are solved regardless).
 io::ProblemResult SolveProblem(const io::MatchProblem& problem, const Options& options);
+
+// One frame of a result as the calibration an export writes (calib/io/export.h). Refused
+// (kInvalidArgument with the reason) when the result is an error or did not converge, or leaves
+// focal, fx, fy, skew or the principal point unobservable: no camera matrix could be honest.
+// Unobservable distortion is exported as the model's identity, with a warning in the file and in
+// *warnings; a prior-dominated principal point exports with a warning too.
+Result<io::CameraCalibrationExport> ExportFrame(const io::ProblemResult& result, std::string_view frame_id,
+                                                const std::string& camera_name, const ImageSize& image_size,
+                                                std::vector<std::string>* warnings);
 io::ResultsFile SolveAll(const io::MatchesFile& file, const Options& options);
 
 // The RMS, in px, over every point of every pair and both directions, of the distance between a

@@ -12,11 +12,7 @@
 
 namespace ptzcal::calib::selfcal::internal {
 
-#ifdef PTZCAL_SELFCAL_HAVE_BUNDLE
 inline constexpr bool kHaveBundle = true;
-#else
-inline constexpr bool kHaveBundle = false;
-#endif
 #ifdef PTZCAL_SELFCAL_HAVE_PANTILT_REFINE
 inline constexpr bool kHavePanTiltRefine = true;
 #else
@@ -38,16 +34,21 @@ struct Links {
   // Every match of frame k as a row (u_ref, v_ref, u_k, v_k): matches with the reference as
   // they are, matches with another frame m carried back by h_from_ref[m]^-1. [0] is empty.
   std::vector<std::vector<Eigen::Vector4d>> carried;
+  // Frames no chain of pairs links to the reference (their h_from_ref is meaningless), and why.
+  std::vector<std::pair<int, std::string>> unreachable;
 };
 
-// Hartley's chaining (calib/geometry/chaining.h) with the first frame as the reference.
+// Hartley's chaining (calib/geometry/chaining.h) with the first frame as the reference. Frames
+// it cannot reach are listed in `unreachable`, not an error.
 Result<Links> LinkFrames(const io::MatchProblem& problem);
 
 // The closed form `auto` chooses (finished: rms_px and warnings set).
 io::ProblemResult BestClosedForm(const io::MatchProblem& problem, const Links& links);
 
 // pan-tilt-refined / rotating-bundle from a finished closed-form start (refine.cpp).
+// With `solution` the bundle's details are stored there too.
 io::ProblemResult Refine(const io::MatchProblem& problem, const Links& links,
-                         const io::ProblemResult& start, Method method, const Options& options);
+                         const io::ProblemResult& start, Method method, const Options& options,
+                         Solution* solution = nullptr);
 
 }  // namespace ptzcal::calib::selfcal::internal

@@ -70,7 +70,7 @@ Result<SyntheticProblem> MakeSyntheticProblem(const SyntheticProblemOptions& o) 
   t.method = "truth";
   for (int k = 0; k < o.num_frames; ++k) {
     const PanTiltRoll a = PanTiltRollFromOrientation(views[k].ref_from_cam);
-    io::MatchFrame mf{views[k].id, std::nullopt, std::nullopt};
+    io::MatchFrame mf{views[k].id, std::nullopt, std::nullopt, std::nullopt};
     if (o.write_angles && k > 0) {
       mf.pan_deg = a.pan_deg;
       mf.tilt_deg = a.tilt_deg;

@@ -230,13 +230,14 @@ std::expected<Config, std::string> ParseConfig(const std::string& toml_text, con
   if (const toml::table* t = r.Section(root, "recalibration")) {
     r.CheckKeys(*t, "recalibration", {"zoom_settings", "poses_per_zoom", "overlap", "distortion",
                                       "prior_sigma_deg", "max_rms_px", "max_focal_change",
-                                      "settle_timeout_ms"});
+                                      "settle_timeout_ms", "principal_point_sigma_px"});
     r.NumberArray(*t, "recalibration", "zoom_settings", &c.recalibration.zoom_settings, 0, 1, 32);
     r.Integer(*t, "recalibration", "poses_per_zoom", &c.recalibration.poses_per_zoom, 2, 64);
     r.Number(*t, "recalibration", "overlap", &c.recalibration.overlap, 0.1, 0.9);
     r.String(*t, "recalibration", "distortion", &c.recalibration.distortion,
              {"none", "poly", "analytic", "piecewise"});
     r.Number(*t, "recalibration", "prior_sigma_deg", &c.recalibration.prior_sigma_deg, 1e-6, 90);
+    r.Number(*t, "recalibration", "principal_point_sigma_px", &c.recalibration.principal_point_sigma_px, 0, 100000);
     r.Number(*t, "recalibration", "max_rms_px", &c.recalibration.max_rms_px, 0.01, 100);
     r.Number(*t, "recalibration", "max_focal_change", &c.recalibration.max_focal_change, 0.001, 10);
     r.Integer(*t, "recalibration", "settle_timeout_ms", &c.recalibration.settle_timeout_ms, 100, 600000);

@@ -52,6 +52,7 @@ struct RecalibrationSection {
   double overlap = 0.4;                    // target overlap between the reference and a pose
   std::string distortion = "poly";         // none | poly | analytic | piecewise
   double prior_sigma_deg = 0.5;            // the head's reported angles as soft priors
+  double principal_point_sigma_px = 0.0;   // principal point prior around the image centre; 0: 3% of the diagonal
   double max_rms_px = 1.5;                 // validation before a result is committed
   double max_focal_change = 0.25;          // relative change from the previous calibration
   int settle_timeout_ms = 15000;           // wait-for-idle bound per move

@@ -6,47 +6,61 @@
 
 namespace ptzcal::daemon {
 
+calib::ImageSelfCalOptions FrameSolverOptions(const RecalibrationSection& plan) {
+  calib::ImageSelfCalOptions o;
+  if (auto d = calib::ParseDistortionModel(plan.distortion)) o.solve.distortion = *d;
+  o.solve.prior_sigma_deg = plan.prior_sigma_deg;
+  o.solve.estimate_encoder_scale = true;
+  if (plan.principal_point_sigma_px > 0.0) o.solve.principal_point_sigma_px = plan.principal_point_sigma_px;
+  return o;
+}
+
+std::vector<calib::ImageFrame> FrameSolverFrames(const ZoomSolveInput& input) {
+  std::vector<calib::ImageFrame> frames;
+  for (size_t i = 0; i < input.frames.size(); ++i) {
+    const CalibrationFrame& f = input.frames[i];
+    frames.push_back({"pose" + std::to_string(i), f.grey, f.pan_deg, f.tilt_deg, 0});
+  }
+  return frames;
+}
+
+std::expected<ZoomCalibration, std::string> ZoomCalibrationFromResult(const ZoomSolveInput& input,
+                                                                      const calib::ImageSelfCalResult& r) {
+  const calib::io::ProblemResult& pr = r.result;
+  if (!pr.ok) return std::unexpected(pr.error);
+  // A solve that stopped without converging is not a calibration, however good it looks.
+  if (!pr.converged) return std::unexpected("the solver did not converge: " + pr.termination.value_or(""));
+  for (const std::string& u : pr.unobservable)
+    if (u == "focal" || u == "fx" || u == "fy" || u == "principal_point")
+      return std::unexpected("the poses leave " + u + " unobservable");
+  if (pr.frames.empty() || !r.bundle) return std::unexpected(std::string("the solve ended before the bundle"));
+  const calib::io::FrameResult& ref = pr.frames[0];
+  if (!ref.stddev) return std::unexpected(std::string("no uncertainty could be computed for the result"));
+  ZoomCalibration z;
+  z.zoom = input.zoom;
+  z.zoom_raw = input.zoom_raw;
+  z.intrinsics = ref.intrinsics;
+  z.distortion = ref.distortion ? *ref.distortion : pr.distortion.value_or(calib::Distortion{});
+  const calib::io::IntrinsicsStddev& s = *ref.stddev;
+  z.stddev = {s.fx.value_or(s.fy.value_or(0.0)), s.fy.value_or(s.fx.value_or(0.0)), s.skew.value_or(0.0),
+              s.cx.value_or(0.0), s.cy.value_or(0.0)};
+  z.rms_px = r.bundle->rms_px;
+  z.frames = static_cast<int>(pr.frames.size());
+  z.pan_scale = r.bundle->encoder.pan_scale;
+  z.tilt_scale = r.bundle->encoder.tilt_scale;
+  return z;
+}
+
 SolveFn MakeFrameSolver() {
   return [](const ZoomSolveInput& input, const RecalibrationSection& plan, const std::atomic<bool>& cancel,
             const SolveProgress& progress) -> std::expected<ZoomCalibration, std::string> {
-    std::vector<calib::ImageFrame> frames;
-    for (size_t i = 0; i < input.frames.size(); ++i) {
-      const CalibrationFrame& f = input.frames[i];
-      frames.push_back({"pose" + std::to_string(i), f.grey, f.pan_deg, f.tilt_deg, 0});
-    }
-    calib::ImageSelfCalOptions o;
-    o.distortion = *calib::ParseDistortionModel(plan.distortion);
-    o.prior_sigma_deg = plan.prior_sigma_deg;
-    o.estimate_encoder_scale = true;
+    const std::vector<calib::ImageFrame> frames = FrameSolverFrames(input);
+    calib::ImageSelfCalOptions o = FrameSolverOptions(plan);
     o.cancelled = [&cancel] { return cancel.load(); };
     o.progress = progress;
     auto r = calib::SelfCalibrateFromImages(frames, o);
     if (!r) return std::unexpected(r.error().ToString());
-    const calib::RotatingBundleResult& b = r->bundle;
-    for (const std::string& u : b.unobservable)
-      if (u == "focal" || u == "fx" || u == "fy" || u == "principal_point")
-        return std::unexpected("the poses leave " + u + " unobservable");
-    ZoomCalibration z;
-    z.zoom = input.zoom;
-    z.zoom_raw = input.zoom_raw;
-    z.intrinsics = b.intrinsics.at(0);
-    z.distortion = b.distortion.at(0);
-    if (!b.stddev.empty()) {
-      const calib::IntrinsicsStddev& s = b.stddev[0];
-      z.stddev = {s.fx.value_or(s.fy.value_or(0.0)), s.fy.value_or(s.fx.value_or(0.0)), s.skew.value_or(0.0),
-                  s.cx.value_or(0.0), s.cy.value_or(0.0)};
-    } else {
-      return std::unexpected(std::string("no uncertainty could be computed for the result"));
-    }
-    z.rms_px = b.rms_px;
-    z.frames = static_cast<int>(r->bundle_frames.size());
-    z.pan_scale = b.encoder.pan_scale;
-    z.tilt_scale = b.encoder.tilt_scale;
-    if (b.priors_outvoted) {
-      // The images win over the head's angles; the result stands, but say so in the log (the
-      // caller validates the residual and the standard deviations).
-    }
-    return z;
+    return ZoomCalibrationFromResult(input, *r);
   };
 }
 

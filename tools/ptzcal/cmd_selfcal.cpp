@@ -38,9 +38,16 @@ Self-calibrates every problem of a matches file (docs/matches-format.md) and wri
   --fix LIST            comma-separated: focal, skew, principal-point, distortion, rotation, none
                         (default: skew)
   --loss L              none (default), huber:S, cauchy:S (S in px)
+  --principal-point-sigma-px S  weak prior holding the principal point near the image centre
+                        (default 3% of the image diagonal)
+  --free-principal-point  no principal point prior
+  --max-iterations N    the bundle's iteration limit (default 100); a solve that reaches it is
+                        reported "not-converged"
+  --quiet               nothing on stderr but errors
 
-exit status: 0 every problem solved, 1 some problem failed (its result says why) or the output
-could not be written, 2 bad command line or a matches file that cannot be read or is malformed.
+exit status: 0 every problem solved and converged, 1 some problem failed or did not converge (its
+result says why) or the output could not be written, 2 bad command line or a matches file that
+cannot be read or is malformed.
 )";
 
 // The bundle options (--distortion, --prior-sigma-deg, --fix, --loss) apply to the bundle only.
@@ -56,8 +63,9 @@ int Run(std::span<const std::string> args) {
   const bool has_matches = std::ranges::any_of(
       args, [](const std::string& a) { return a == "--matches" || a.starts_with("--matches="); });
   if (!has_matches && !(args.size() == 1 && (args[0] == "--help" || args[0] == "-h"))) return RunSelfcalImages(args);
-  ArgParser ap({"help"}, {"matches", "method", "output", "format", "problem", "frame", "distortion",
-                          "prior-sigma-deg", "fix", "loss"});
+  ArgParser ap({"help", "free-principal-point", "quiet"},
+               {"matches", "method", "output", "format", "problem", "frame", "distortion", "prior-sigma-deg", "fix",
+                "loss", "principal-point-sigma-px", "max-iterations"});
   if (auto err = ap.Parse(args)) return Usage(*err + " (see ptzcal selfcal --help)");
   if (ap.Has("help")) {
     std::fputs(kHelp, stdout);
@@ -114,19 +122,25 @@ int Run(std::span<const std::string> args) {
     options.loss_scale_px = loss->second;
   }
 
+  if (ap.Has("principal-point-sigma-px") && !nonlinear) return needs_nonlinear("principal-point-sigma-px");
+  if (auto err = ParsePrincipalPointOptions(ap, &options)) return Usage(*err);
+  if (ap.Has("max-iterations")) {
+    long n = 0;
+    if (auto err = ap.GetInt("max-iterations", &n)) return Usage(*err);
+    if (n < 1 || n > 100000) return Usage("--max-iterations must be in [1, 100000]");
+    options.max_iterations = static_cast<int>(n);
+  }
+
   auto file = io::ReadMatchesFile(*matches_path);
   if (!file) {
     std::fprintf(stderr, "ptzcal selfcal: %s\n", file.error().message.c_str());
     return kExitUsage;
   }
   const io::ResultsFile results = sc::SolveAll(*file, options);
-  bool all_ok = true;
-  for (const io::ProblemResult& r : results.results) {
-    if (!r.ok) {
-      all_ok = false;
-      std::fprintf(stderr, "ptzcal selfcal: problem \"%s\": %s\n", r.id.c_str(), r.error.c_str());
-    }
-  }
+  const bool quiet = ap.Has("quiet");
+  int status = kExitOk;
+  for (const io::ProblemResult& r : results.results)
+    if (ReportStatus(r, quiet) != kExitOk) status = kExitFailure;
 
   std::string text;
   if (format == "json") {
@@ -143,40 +157,15 @@ int Run(std::span<const std::string> args) {
     }
     if (!chosen) return Usage("--problem: no problem has the id '" + want + "'");
     if (!chosen->ok) return kExitFailure;  // the reason is on stderr already
-    for (const std::string& u : chosen->unobservable) {
-      if (u == "focal" || u == "fx" || u == "fy" || u == "principal_point" || u == "skew") {
-        std::fprintf(stderr, "ptzcal selfcal: problem \"%s\": %s is unobservable, no camera matrix to export\n",
-                     chosen->id.c_str(), u.c_str());
-        return kExitFailure;
-      }
-    }
     const std::string frame_id = ap.Get("frame").value_or(chosen->frames.at(0).id);
-    const io::FrameResult* frame = nullptr;
-    for (const io::FrameResult& f : chosen->frames)
-      if (f.id == frame_id) frame = &f;
-    if (!frame) return Usage("--frame: problem '" + want + "' has no frame '" + frame_id + "'");
-    io::CameraCalibrationExport e;
-    e.camera_name = chosen->id + "/" + frame->id;
-    e.image_size = problem->image_size;
-    e.intrinsics = frame->intrinsics;
-    if (frame->distortion) e.distortion = *frame->distortion;
-    else if (chosen->distortion) e.distortion = *chosen->distortion;
-    e.stddev = frame->stddev;
-    e.rms_px = chosen->rms_px;
-    text = format == "opencv-yaml" ? io::ToOpenCvYaml(e) : io::ToRosCameraInfo(e);
+    if (std::none_of(chosen->frames.begin(), chosen->frames.end(), [&](const io::FrameResult& f) { return f.id == frame_id; }))
+      return Usage("--frame: problem '" + want + "' has no frame '" + frame_id + "'");
+    auto t = ExportText(*chosen, frame_id, chosen->id + "/" + frame_id, problem->image_size, format);
+    if (!t) return kExitFailure;
+    text = std::move(*t);
   }
-
-  if (auto out = ap.Get("output")) {
-    auto w = io::WriteFileAtomic(*out, text);
-    if (!w) {
-      std::fprintf(stderr, "ptzcal selfcal: %s\n", w.error().ToString().c_str());
-      return kExitFailure;
-    }
-  } else {
-    std::fwrite(text.data(), 1, text.size(), stdout);
-    if (std::fflush(stdout) != 0) return kExitFailure;
-  }
-  return all_ok ? kExitOk : kExitFailure;
+  const int written = WriteOutput(ap, text);
+  return written != kExitOk ? written : status;
 }
 
 const RegisterCommand kRegister("selfcal", "self-calibrate rotating cameras from a matches file", Run);

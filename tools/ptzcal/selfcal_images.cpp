@@ -3,6 +3,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -14,6 +15,7 @@
 #include "calib/io/export.h"
 #include "calib/io/results_file.h"
 #include "tools/ptzcal/command.h"
+#include "tools/ptzcal/progress_display.h"
 
 namespace ptzcal::tools {
 namespace {
@@ -31,11 +33,21 @@ is the reference. Writes the result schema of the matches path (docs/output-form
   --frame ID            opencv-yaml / ros-camera-info: the frame to export (default: the reference)
   --distortion M        none, poly (default), analytic, piecewise
   --prior-sigma-deg S   soft priors on the CSV's pan_deg/tilt_deg with sigma S deg (> 0)
+  --estimate-encoder-scale  with priors: estimate a pan and a tilt scale factor too
+  --principal-point-sigma-px S  weak prior holding the principal point near the image centre
+                        (default 3% of the image diagonal)
+  --free-principal-point  no principal point prior
+  --max-iterations N    the bundle's iteration limit (default 100); a solve that reaches it is
+                        reported "not-converged"
   --detector D          sift (default), orb, akaze
   --robust R            lmeds (default), magsac
+  --vote-tolerance-deg T  orientation vote against moving objects (0: off, the default)
+  --quiet               nothing on stderr but errors
+  --progress            progress on stderr even when it is not a terminal (plain lines)
 
-exit status: 0 solved, 1 the calibration failed (the reason is on stderr and in the result) or the
-output could not be written, 2 bad command line, unreadable image or malformed angles file.
+exit status: 0 solved and converged, 1 the calibration failed or did not converge (the reason is
+on stderr and in the result) or the output could not be written, 2 bad command line, unreadable
+image or malformed angles file.
 )";
 
 int Usage(const std::string& msg) {
@@ -96,8 +108,65 @@ calib::Result<std::map<std::string, AngleRow>> ReadAngles(const std::string& pat
 
 }  // namespace
 
+std::optional<std::string> ParsePrincipalPointOptions(const ArgParser& ap, calib::selfcal::Options* options) {
+  if (ap.Has("principal-point-sigma-px")) {
+    if (ap.Has("free-principal-point")) return "--principal-point-sigma-px and --free-principal-point exclude each other";
+    double s = 0.0;
+    if (auto err = ap.GetDouble("principal-point-sigma-px", &s)) return *err;
+    if (!(s > 0.0) || !std::isfinite(s)) return "--principal-point-sigma-px must be > 0";
+    options->principal_point_sigma_px = s;
+  }
+  options->free_principal_point = ap.Has("free-principal-point");
+  return std::nullopt;
+}
+
+std::optional<std::string> ExportText(const io::ProblemResult& result, const std::string& frame_id,
+                                      const std::string& camera_name, const calib::ImageSize& size,
+                                      const std::string& format) {
+  std::vector<std::string> warnings;
+  auto e = calib::selfcal::ExportFrame(result, frame_id, camera_name, size, &warnings);
+  if (!e) {
+    std::fprintf(stderr, "ptzcal selfcal: problem \"%s\": %s\n", result.id.c_str(), e.error().message.c_str());
+    return std::nullopt;
+  }
+  for (const std::string& w : warnings) std::fprintf(stderr, "ptzcal selfcal: warning: %s\n", w.c_str());
+  return format == "opencv-yaml" ? io::ToOpenCvYaml(*e) : io::ToRosCameraInfo(*e);
+}
+
+int WriteOutput(const ArgParser& ap, const std::string& text) {
+  if (auto out = ap.Get("output")) {
+    auto w = io::WriteFileAtomic(*out, text);
+    if (!w) {
+      std::fprintf(stderr, "ptzcal selfcal: %s\n", w.error().ToString().c_str());
+      return kExitFailure;
+    }
+    return kExitOk;
+  }
+  std::fwrite(text.data(), 1, text.size(), stdout);
+  return std::fflush(stdout) == 0 ? kExitOk : kExitFailure;
+}
+
+int ReportStatus(const io::ProblemResult& r, bool quiet) {
+  if (!r.ok) {
+    std::fprintf(stderr, "ptzcal selfcal: problem \"%s\": %s\n", r.id.c_str(), r.error.c_str());
+    return kExitFailure;
+  }
+  if (!r.converged) {
+    std::fprintf(stderr, "ptzcal selfcal: problem \"%s\": not converged: %s\n", r.id.c_str(),
+                 r.termination.value_or("no termination message").c_str());
+    return kExitFailure;
+  }
+  if (!quiet)
+    for (const io::LeftOutFrame& l : r.left_out)
+      std::fprintf(stderr, "ptzcal selfcal: warning: problem \"%s\": frame \"%s\" left out: %s\n", r.id.c_str(),
+                   l.id.c_str(), l.reason.c_str());
+  return kExitOk;
+}
+
 int RunSelfcalImages(std::span<const std::string> args) {
-  ArgParser ap({"help"}, {"angles", "output", "format", "frame", "distortion", "prior-sigma-deg", "detector", "robust"});
+  ArgParser ap({"help", "estimate-encoder-scale", "free-principal-point", "quiet", "progress"},
+               {"angles", "output", "format", "frame", "distortion", "prior-sigma-deg", "detector", "robust",
+                "principal-point-sigma-px", "vote-tolerance-deg", "max-iterations"});
   if (auto err = ap.Parse(args)) return Usage(*err + " (see ptzcal selfcal --help)");
   if (ap.Has("help")) {
     std::fputs(kHelp, stdout);
@@ -108,12 +177,13 @@ int RunSelfcalImages(std::span<const std::string> args) {
   const std::string format = ap.Get("format").value_or("json");
   if (format != "json" && format != "opencv-yaml" && format != "ros-camera-info")
     return Usage("--format: unknown format '" + format + "' (json, opencv-yaml, ros-camera-info)");
+  const bool quiet = ap.Has("quiet");
 
   calib::ImageSelfCalOptions options;
   if (auto d = ap.Get("distortion")) {
     auto m = calib::ParseDistortionModel(*d);
     if (!m) return Usage("--distortion: unknown model '" + *d + "'");
-    options.distortion = *m;
+    options.solve.distortion = *m;
   }
   if (auto d = ap.Get("detector")) {
     auto t = calib::vision::ParseDetectorType(*d);
@@ -130,7 +200,24 @@ int RunSelfcalImages(std::span<const std::string> args) {
     if (auto err = ap.GetDouble("prior-sigma-deg", &s)) return Usage(*err);
     if (!(s > 0.0)) return Usage("--prior-sigma-deg must be > 0");
     if (!ap.Has("angles")) return Usage("--prior-sigma-deg needs --angles");
-    options.prior_sigma_deg = s;
+    options.solve.prior_sigma_deg = s;
+  }
+  if (ap.Has("estimate-encoder-scale")) {
+    if (!ap.Has("prior-sigma-deg")) return Usage("--estimate-encoder-scale needs --prior-sigma-deg");
+    options.solve.estimate_encoder_scale = true;
+  }
+  if (ap.Has("vote-tolerance-deg")) {
+    double t = 0.0;
+    if (auto err = ap.GetDouble("vote-tolerance-deg", &t)) return Usage(*err);
+    if (!(t >= 0.0)) return Usage("--vote-tolerance-deg must be >= 0");
+    options.vote_tolerance_deg = t;
+  }
+  if (auto err = ParsePrincipalPointOptions(ap, &options.solve)) return Usage(*err);
+  if (ap.Has("max-iterations")) {
+    long n = 0;
+    if (auto err = ap.GetInt("max-iterations", &n)) return Usage(*err);
+    if (n < 1 || n > 100000) return Usage("--max-iterations must be in [1, 100000]");
+    options.solve.max_iterations = static_cast<int>(n);
   }
   std::map<std::string, AngleRow> rows;
   if (auto a = ap.Get("angles")) {
@@ -171,81 +258,37 @@ int RunSelfcalImages(std::span<const std::string> args) {
     frames.push_back(std::move(f));
   }
 
+  ProgressDisplay display(quiet ? ProgressDisplay::Mode::kOff
+                                : ap.Has("progress") ? ProgressDisplay::Mode::kLines
+                                                     : ProgressDisplay::Mode::kAuto);
+  options.progress = [&display](const std::string& stage, int step, int total) { display.Update(stage, step, total); };
   io::ResultsFile results;
-  io::ProblemResult pr;
-  pr.id = "images";
-  pr.method = "rotating-bundle";
   auto solved = calib::SelfCalibrateFromImages(frames, options);
+  display.Finish();
+  io::ProblemResult pr;
   if (!solved) {
+    pr.id = "images";
+    pr.method = "auto";
     pr.ok = false;
     pr.error = solved.error().message;
-    std::fprintf(stderr, "ptzcal selfcal: %s\n", pr.error.c_str());
   } else {
-    const calib::RotatingBundleResult& b = solved->bundle;
-    pr.ok = true;
-    pr.rms_px = b.rms_px;
-    pr.unobservable = b.unobservable;
-    pr.termination = b.termination;
-    if (b.priors_outvoted) pr.warnings.push_back("some hardware angles were outvoted by the images");
-    for (size_t i = 0; i < solved->excluded_frames.size(); ++i)
-      pr.warnings.push_back("frame '" + frames[solved->excluded_frames[i]].id + "' excluded: " + solved->excluded_reasons[i]);
-    for (const calib::ImagePairReport& p : solved->pairs)
-      if (p.status != calib::vision::PairStatus::kOk)
-        pr.warnings.push_back("pair " + frames[p.from].id + "-" + frames[p.to].id + ": " + p.reason);
-    const double f_ref = b.intrinsics[frames[0].zoom_group].fx;
-    for (size_t k = 0; k < b.frames.size(); ++k) {
-      const calib::ImageFrame& in = frames[solved->bundle_frames[k]];
-      io::FrameResult fr;
-      fr.id = in.id;
-      fr.intrinsics = b.intrinsics[in.zoom_group];
-      fr.angles = b.frames[k].angles;
-      fr.focal_ratio = fr.intrinsics.fx / f_ref;
-      if (!b.stddev.empty()) {
-        const calib::IntrinsicsStddev& s = b.stddev[in.zoom_group];
-        fr.stddev = io::IntrinsicsStddev{s.fx, s.fy, s.skew, s.cx, s.cy};
-      }
-      if (zooms.size() > 1) fr.distortion = b.distortion[in.zoom_group];
-      pr.frames.push_back(fr);
-    }
-    if (zooms.size() <= 1) pr.distortion = b.distortion[0];
+    pr = std::move(solved->result);
   }
   results.results.push_back(pr);
+  const int status = ReportStatus(pr, quiet);
 
   std::string text;
   if (format == "json") {
     text = io::ResultsToJson(results);
   } else {
-    if (!pr.ok) return kExitFailure;
-    for (const std::string& u : pr.unobservable)
-      if (u == "focal" || u == "fx" || u == "fy" || u == "principal_point" || u == "skew") {
-        std::fprintf(stderr, "ptzcal selfcal: %s is unobservable, no camera matrix to export\n", u.c_str());
-        return kExitFailure;
-      }
-    const std::string frame_id = ap.Get("frame").value_or(pr.frames.at(0).id);
-    const io::FrameResult* frame = nullptr;
-    for (const io::FrameResult& f : pr.frames)
-      if (f.id == frame_id) frame = &f;
-    if (!frame) return Usage("--frame: no frame '" + frame_id + "' in the result");
-    io::CameraCalibrationExport e;
-    e.camera_name = frame->id;
-    e.image_size = {frames[0].grey.cols, frames[0].grey.rows};
-    e.intrinsics = frame->intrinsics;
-    e.distortion = frame->distortion ? *frame->distortion : pr.distortion.value_or(calib::Distortion{});
-    e.stddev = frame->stddev;
-    e.rms_px = pr.rms_px;
-    text = format == "opencv-yaml" ? io::ToOpenCvYaml(e) : io::ToRosCameraInfo(e);
+    if (status != kExitOk) return kExitFailure;
+    const std::string frame_id = ap.Get("frame").value_or(pr.frames.empty() ? std::string() : pr.frames[0].id);
+    auto t = ExportText(pr, frame_id, frame_id, {frames[0].grey.cols, frames[0].grey.rows}, format);
+    if (!t) return kExitFailure;
+    text = std::move(*t);
   }
-  if (auto out = ap.Get("output")) {
-    auto w = io::WriteFileAtomic(*out, text);
-    if (!w) {
-      std::fprintf(stderr, "ptzcal selfcal: %s\n", w.error().ToString().c_str());
-      return kExitFailure;
-    }
-  } else {
-    std::fwrite(text.data(), 1, text.size(), stdout);
-    if (std::fflush(stdout) != 0) return kExitFailure;
-  }
-  return pr.ok ? kExitOk : kExitFailure;
+  const int written = WriteOutput(ap, text);
+  return written != kExitOk ? written : status;
 }
 
 }  // namespace ptzcal::tools

@@ -17,6 +17,11 @@
 #include <thread>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
+
+#include "calib/imagecal/synthetic_sets.h"
+#include "daemon/ptzcald/frame_solver.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -214,8 +219,9 @@ TEST_F(CliSelfcalTest, OpenCvYamlAndRosCameraInfoOfTheResult) {
   ASSERT_EQ(k.rows, 3);
   EXPECT_EQ(k.at<double>(0, 0), f1["fx"].get<double>());
   EXPECT_EQ(k.at<double>(1, 1), f1["fy"].get<double>());
-  EXPECT_EQ(k.at<double>(0, 2), f1["cx"].get<double>());
-  EXPECT_EQ(k.at<double>(1, 2), f1["cy"].get<double>());
+  // OpenCV puts pixel centres at integers, ptzcal at half-integers.
+  EXPECT_DOUBLE_EQ(k.at<double>(0, 2), f1["cx"].get<double>() - 0.5);
+  EXPECT_DOUBLE_EQ(k.at<double>(1, 2), f1["cy"].get<double>() - 0.5);
   EXPECT_EQ(static_cast<int>(fs["image_width"]), 640);
   const RunResult ros = Run({"selfcal", "--matches", Path("m.json"), "--method", "pan-tilt-closed-form",
                              "--format", "ros-camera-info"});
@@ -239,3 +245,102 @@ TEST_F(CliSelfcalTest, PureZoomCannotBeExportedAsACameraMatrix) {
 }
 
 }  // namespace
+
+namespace {
+
+// Five frames of a rotating camera with the angles a head would report; what matters here is that
+// the CLI's and the daemon's code paths are one.
+std::vector<ptzcal::calib::ImageFrame> RenderHeadFrames() {
+  using namespace ptzcal::calib;
+  SyntheticSetOptions so;
+  SyntheticZoomSetting s;
+  s.intrinsics = Intrinsics::SquarePixels(700.0, 326.0, 236.0);
+  s.distortion = Distortion::Identity(DistortionModel::kPoly);
+  s.distortion.coeffs[0] = -0.08;
+  s.offsets_fov = {{0.0, 0.0}, {0.4, 0.0}, {-0.4, 0.0}, {0.0, 0.35}, {0.0, -0.35}};
+  so.settings = {s};
+  so.noise_sigma = 1.0;
+  so.seed = 5;
+  auto set = RenderSyntheticSet(so);
+  EXPECT_TRUE(set.has_value());
+  std::vector<ImageFrame> frames = set ? set->frames : std::vector<ImageFrame>{};
+  for (size_t i = 0; i < frames.size(); ++i) {
+    // The head reports its angles with a small error, as a real one does.
+    frames[i].pan_deg = set->truth[i].angles.pan_deg + 0.05 * (static_cast<double>(i % 3) - 1.0);
+    frames[i].tilt_deg = set->truth[i].angles.tilt_deg - 0.04 * (static_cast<double>(i % 2));
+  }
+  return frames;
+}
+
+}  // namespace
+
+// Given the same frames, angles and options, `ptzcal selfcal IMAGE...` and the daemon's frame
+// solver give the same calibration: they are one pipeline.
+TEST_F(CliSelfcalTest, ImagePathAndDaemonFrameSolverGiveTheSameCalibration) {
+  using namespace ptzcal;
+  const std::vector<calib::ImageFrame> frames = RenderHeadFrames();
+  ASSERT_EQ(frames.size(), 5u);
+  std::vector<std::string> args = {"selfcal"};
+  std::string csv = "image,pan_deg,tilt_deg,zoom\n";
+  daemon::ZoomSolveInput input;
+  input.image_size = {frames[0].grey.cols, frames[0].grey.rows};
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const std::string name = Path("pose" + std::to_string(i) + ".png");
+    ASSERT_TRUE(cv::imwrite(name, frames[i].grey));
+    args.push_back(name);
+    char row[200];
+    std::snprintf(row, sizeof(row), "%s,%.17g,%.17g,\n", name.c_str(), *frames[i].pan_deg, *frames[i].tilt_deg);
+    csv += row;
+    daemon::CalibrationFrame f;
+    f.grey = cv::imread(name, cv::IMREAD_GRAYSCALE);  // what the CLI reads
+    f.pan_deg = *frames[i].pan_deg;
+    f.tilt_deg = *frames[i].tilt_deg;
+    input.frames.push_back(f);
+  }
+  daemon::RecalibrationSection plan;
+  plan.distortion = "poly";
+  plan.prior_sigma_deg = 0.5;
+  plan.principal_point_sigma_px = 12.0;
+  for (const char* a : {"--angles", "", "--prior-sigma-deg", "0.5", "--estimate-encoder-scale", "--distortion", "poly",
+                        "--principal-point-sigma-px", "12", "--quiet"})
+    args.push_back(a);
+  args[args.size() - 9] = Write("angles.csv", csv);
+  const RunResult cli = Run(args);
+  ASSERT_EQ(cli.exit_code, 0) << cli.err;
+  EXPECT_EQ(cli.err, "");  // --quiet
+  const json res = json::parse(cli.out).at("results").at(0);
+  ASSERT_EQ(res.at("status"), "ok");
+
+  std::atomic<bool> cancel{false};
+  auto z = daemon::MakeFrameSolver()(input, plan, cancel, nullptr);
+  ASSERT_TRUE(z.has_value()) << z.error();
+  const json& f0 = res.at("frames").at(0);
+  const auto same = [](double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); };
+  EXPECT_PRED2(same, f0.at("fx").get<double>(), z->intrinsics.fx);
+  EXPECT_PRED2(same, f0.at("fy").get<double>(), z->intrinsics.fy);
+  EXPECT_PRED2(same, f0.at("cx").get<double>(), z->intrinsics.cx);
+  EXPECT_PRED2(same, f0.at("cy").get<double>(), z->intrinsics.cy);
+  EXPECT_PRED2(same, res.at("distortion").at("coefficients").at(0).get<double>(), z->distortion.coeffs[0]);
+  EXPECT_PRED2(same, res.at("distortion").at("coefficients").at(1).get<double>(), z->distortion.coeffs[1]);
+  EXPECT_PRED2(same, f0.at("stddev").at("fx").get<double>(), z->stddev.fx);
+  EXPECT_PRED2(same, f0.at("stddev").at("cx").get<double>(), z->stddev.cx);
+  EXPECT_EQ(static_cast<int>(res.at("frames").size()), z->frames);
+  // And right: the hidden camera within a few of the reported deviations.
+  EXPECT_NEAR(z->intrinsics.fx, 700.0, std::max(1.0, 4 * z->stddev.fx));
+}
+
+// A solver stopped by its iteration limit is "not-converged", exit 1, the solver's message on
+// stderr and in the result; it is not exported.
+TEST_F(CliSelfcalTest, NotConvergedIsItsOwnStatusAndExitOne) {
+  ASSERT_EQ(Run({"synth", "--output", Path("m.json"), "--noise-px", "0.5", "--seed", "8"}).exit_code, 0);
+  const RunResult r = Run({"selfcal", "--matches", Path("m.json"), "--distortion", "poly", "--max-iterations", "1"});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("not converged"));
+  const json res = json::parse(r.out).at("results").at(0);
+  EXPECT_EQ(res.at("status"), "not-converged");
+  EXPECT_THAT(res.at("termination").get<std::string>(), HasSubstr("NO_CONVERGENCE"));
+  const RunResult y = Run({"selfcal", "--matches", Path("m.json"), "--distortion", "poly", "--max-iterations", "1",
+                           "--format", "opencv-yaml"});
+  EXPECT_EQ(y.exit_code, 1);
+  EXPECT_EQ(y.out, "");
+}

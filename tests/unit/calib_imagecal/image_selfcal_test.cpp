@@ -29,10 +29,15 @@ TEST(ImageSelfCal, ZoomSequenceGivesEachFocalLengthWithinOnePercent) {
   ASSERT_EQ(set->frames.size(), 15u);
   auto r = SelfCalibrateFromImages(set->frames, ImageSelfCalOptions{});
   ASSERT_TRUE(r.has_value()) << r.error().message;
-  ASSERT_EQ(r->bundle.intrinsics.size(), 3u);
-  for (int g = 0; g < 3; ++g) {
-    const double err = std::abs(r->bundle.intrinsics[g].fx / focals[g] - 1.0);
-    std::printf("zoom group %d: focal %.2f (true %.0f), error %.4f%%\n", g, r->bundle.intrinsics[g].fx, focals[g], 100 * err);
+  ASSERT_TRUE(r->result.ok) << r->result.error;
+  ASSERT_TRUE(r->bundle.has_value());
+  ASSERT_EQ(r->bundle->intrinsics.size(), 3u);
+  ASSERT_EQ(r->result.frames.size(), 15u);
+  for (size_t k = 0; k < r->result.frames.size(); ++k) {
+    const int g = set->frames[r->bundle_frames[k]].zoom_group;
+    const double err = std::abs(r->result.frames[k].intrinsics.fx / focals[g] - 1.0);
+    if (k % 5 == 0)
+      std::printf("zoom group %d: focal %.2f (true %.0f), error %.4f%%\n", g, r->result.frames[k].intrinsics.fx, focals[g], 100 * err);
     EXPECT_LT(err, 0.01) << "group " << g;
   }
 }
@@ -52,20 +57,22 @@ TEST(ImageSelfCal, NearPureZoomGivesTheRatioAndSaysTheFocalIsPoorlyDetermined) {
   auto set = RenderSyntheticSet(so);
   ASSERT_TRUE(set.has_value()) << set.error().message;
   ImageSelfCalOptions options;
-  options.distortion = DistortionModel::kNone;
+  options.solve.distortion = DistortionModel::kNone;
   auto r = SelfCalibrateFromImages(set->frames, options);
   ASSERT_TRUE(r.has_value()) << r.error().message;
-  ASSERT_EQ(r->bundle.intrinsics.size(), 2u);
-  const double ratio = r->bundle.intrinsics[1].fx / r->bundle.intrinsics[0].fx;
-  std::printf("ratio %.5f (true 2), f0 %.1f\n", ratio, r->bundle.intrinsics[0].fx);
+  ASSERT_TRUE(r->result.ok) << r->result.error;
+  ASSERT_EQ(r->result.frames.size(), 3u);
+  const double ratio = r->result.frames[1].focal_ratio;
+  std::printf("ratio %.5f (true 2), f0 %.1f, method %s\n", ratio, r->result.frames[0].intrinsics.fx, r->result.method.c_str());
   EXPECT_LT(std::abs(ratio / 2.0 - 1.0), 0.005);
+  EXPECT_NEAR(r->result.frames[2].focal_ratio, 2.0, 0.01);
   // Poorly determined: reported unobservable, or a standard deviation over 1% of it (twice the
   // 0.5% the acceptance asks of a well-posed set, so no user would take it for calibrated).
   bool unobservable = false;
-  for (const std::string& u : r->bundle.unobservable) unobservable |= (u == "focal" || u == "fx");
-  const auto& sd = r->bundle.stddev;
-  const bool large_sd = !sd.empty() && sd[0].fx && *sd[0].fx > 0.01 * r->bundle.intrinsics[0].fx;
-  std::printf("focal stddev %s\n", (!sd.empty() && sd[0].fx) ? std::to_string(*sd[0].fx).c_str() : "none (unobservable)");
+  for (const std::string& u : r->result.unobservable) unobservable |= (u == "focal" || u == "fx");
+  const auto& sd = r->result.frames[0].stddev;
+  const bool large_sd = sd && sd->fx && *sd->fx > 0.01 * r->result.frames[0].intrinsics.fx;
+  std::printf("focal stddev %s\n", (sd && sd->fx) ? std::to_string(*sd->fx).c_str() : "none (unobservable)");
   EXPECT_TRUE(unobservable || large_sd);
 }
 

@@ -29,27 +29,32 @@ void RunRandomSets(double mover_fraction, double focal_tol, bool check_all, bool
       for (const auto& t : rendered->truth) ASSERT_GE(t.mover_fraction, mover_fraction);
     }
     ImageSelfCalOptions options;
-    options.distortion = DistortionModel::kPoly;
+    options.solve.distortion = DistortionModel::kPoly;
     // With moving objects, the orientation vote (documented in docs/imagecal.md) is switched on.
     if (mover_fraction > 0) options.vote_tolerance_deg = 1.0;
     auto r = SelfCalibrateFromImages(rendered->frames, options);
     ASSERT_TRUE(r.has_value()) << r.error().message;
-    ASSERT_EQ(r->bundle_frames.size(), 9u);
+    ASSERT_TRUE(r->result.ok && r->result.converged) << r->result.error;
+    ASSERT_TRUE(r->bundle.has_value());
+    std::string left_out;
+    for (const auto& l : r->result.left_out) left_out += l.id + ": " + l.reason + "\n";
+    ASSERT_EQ(r->bundle_frames.size(), 9u) << left_out;
+    const RotatingBundleResult& bundle = *r->bundle;
     const SyntheticZoomSetting& s = draw.options.settings[0];
-    const Intrinsics& k = r->bundle.intrinsics[0];
+    const Intrinsics& k = bundle.intrinsics[0];
     const double focal_err = std::abs(k.fx / s.intrinsics.fx - 1.0);
     const double pp_err = std::hypot(k.cx - s.intrinsics.cx, k.cy - s.intrinsics.cy);
-    const double curve_err = DistortionCurveErrorPx(s.intrinsics, s.distortion, k, r->bundle.distortion[0], {640, 480});
+    const double curve_err = DistortionCurveErrorPx(s.intrinsics, s.distortion, k, bundle.distortion[0], {640, 480});
     double angle_err = 0.0;
     // Orientations relative to the reference (the gauge), compared as pan and tilt of
     // ref_from_cam; truth is relative to its own reference, which is frame 0 at (0, 0).
     for (size_t b = 0; b < r->bundle_frames.size(); ++b) {
       const auto& truth = rendered->truth[r->bundle_frames[b]].angles;
-      const auto& est = r->bundle.frames[b].angles;
+      const auto& est = bundle.frames[b].angles;
       angle_err = std::max({angle_err, std::abs(AngleDiffDeg(est.pan_deg, truth.pan_deg)),
                             std::abs(AngleDiffDeg(est.tilt_deg, truth.tilt_deg))});
     }
-    const auto& sd = r->bundle.stddev.empty() ? IntrinsicsStddev{} : r->bundle.stddev[0];
+    const auto& sd = bundle.stddev.empty() ? IntrinsicsStddev{} : bundle.stddev[0];
     std::printf("set %d f=%.1f k1=%.3f: focal err %.4f%%, pp err (%.2f, %.2f) px (sd %.2f, %.2f), curve err %.3f px, "
                 "angle err %.4f deg\n",
                 set, s.intrinsics.fx, s.distortion.coeffs[0], 100 * focal_err, k.cx - s.intrinsics.cx,
@@ -57,11 +62,11 @@ void RunRandomSets(double mover_fraction, double focal_tol, bool check_all, bool
     EXPECT_LT(focal_err, focal_tol);
     if (!check_all) continue;
     EXPECT_LT(pp_err, 5.0);
-    ASSERT_FALSE(r->bundle.stddev.empty());
-    ASSERT_TRUE(r->bundle.stddev[0].cx.has_value() && r->bundle.stddev[0].cy.has_value());
+    ASSERT_FALSE(bundle.stddev.empty());
+    ASSERT_TRUE(bundle.stddev[0].cx.has_value() && bundle.stddev[0].cy.has_value());
     if (check_sigma) {
-      EXPECT_LT(std::abs(k.cx - s.intrinsics.cx), 3.0 * *r->bundle.stddev[0].cx);
-      EXPECT_LT(std::abs(k.cy - s.intrinsics.cy), 3.0 * *r->bundle.stddev[0].cy);
+      EXPECT_LT(std::abs(k.cx - s.intrinsics.cx), 3.0 * *bundle.stddev[0].cx);
+      EXPECT_LT(std::abs(k.cy - s.intrinsics.cy), 3.0 * *bundle.stddev[0].cy);
     }
     EXPECT_LT(curve_err, 0.5);
     EXPECT_LT(angle_err, 0.05);

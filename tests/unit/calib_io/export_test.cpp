@@ -50,7 +50,10 @@ TEST(ExportTest, OpenCvYamlLoadsWithFileStorage) {
   ASSERT_EQ(k.rows, 3);
   ASSERT_EQ(k.cols, 3);
   ASSERT_EQ(k.type(), CV_64F);
-  const Eigen::Matrix3d expected = c.intrinsics.K();
+  // OpenCV puts pixel centres at integers: its principal point is half a pixel up and left of ours.
+  Eigen::Matrix3d expected = c.intrinsics.K();
+  expected(0, 2) -= 0.5;
+  expected(1, 2) -= 0.5;
   for (int r = 0; r < 3; ++r)
     for (int col = 0; col < 3; ++col) EXPECT_EQ(k.at<double>(r, col), expected(r, col)) << r << "," << col;
   ASSERT_EQ(d.total(), 5u);
@@ -141,7 +144,9 @@ TEST(ExportTest, RosCameraInfoHasTheFields) {
     EXPECT_EQ(static_cast<int>(data.size()), rows * cols) << name;
     return data;
   };
-  const Intrinsics& k = c.intrinsics;
+  Intrinsics k = c.intrinsics;
+  k.cx -= 0.5;  // ROS, like OpenCV, puts pixel centres at integers
+  k.cy -= 0.5;
   EXPECT_EQ(read("camera_matrix", 3, 3), (std::vector<double>{k.fx, k.skew, k.cx, 0, k.fy, k.cy, 0, 0, 1}));
   EXPECT_EQ(read("distortion_coefficients", 1, 5), (std::vector<double>{-0.228601, 0.190353, 0, 0, 0}));
   EXPECT_EQ(read("rectification_matrix", 3, 3), (std::vector<double>{1, 0, 0, 0, 1, 0, 0, 0, 1}));

@@ -15,7 +15,7 @@ MatchesFile SampleFile() {
   MatchProblem p;
   p.id = "p1";
   p.image_size = {500, 400};
-  p.frames = {{"f0", std::nullopt, std::nullopt}, {"f1", 0.5, -0.25}, {"f2", 1.0 / 3.0, std::nullopt}};
+  p.frames = {{"f0", std::nullopt, std::nullopt, std::nullopt}, {"f1", 0.5, -0.25, std::nullopt}, {"f2", 1.0 / 3.0, std::nullopt, 2.0}};
   p.pairs.push_back({"f0", "f1", {{1.0, 2.0, 3.0, 4.0}, {0.1, 1e-7, 499.999999999, 1.0 / 7.0}}});
   p.pairs.push_back({"f2", "f0", {{10.0, 20.0, 30.0, 40.0}}});
   f.problems.push_back(p);

@@ -89,7 +89,7 @@ TEST(Mosaic, SyntheticSetCalibratedFromItsImagesRegistersWithinHalfAPixel) {
   std::vector<MosaicFrame> estimated, truth;
   for (size_t b = 0; b < cal->bundle_frames.size(); ++b) {
     const int k = cal->bundle_frames[b];
-    estimated.push_back({set->frames[k].grey, cal->bundle.intrinsics[0], cal->bundle.distortion[0], cal->bundle.frames[b].ref_from_cam});
+    estimated.push_back({set->frames[k].grey, cal->bundle->intrinsics[0], cal->bundle->distortion[0], cal->bundle->frames[b].ref_from_cam});
     truth.push_back({set->frames[k].grey, set->truth[k].intrinsics, set->truth[k].distortion, set->truth[k].ref_from_cam});
   }
   auto mosaic = BuildMosaic(estimated);
