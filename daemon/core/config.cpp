@@ -4,8 +4,12 @@
 
 #include <cmath>
 #include <fstream>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <variant>
+
+#include "drivers/registry/registry.h"
 
 namespace ptzcal::daemon {
 namespace {
@@ -150,6 +154,167 @@ class Reader {
   bool failed_ = false;
 };
 
+// A TOML value as a driver option input (typed: the driver table checks the type).
+std::optional<drivers::OptionInput> OptionInputOf(const toml::node& v) {
+  if (auto s = v.value_exact<std::string>()) return drivers::OptionInput{drivers::OptionValue(*s)};
+  if (auto i = v.value_exact<int64_t>()) return drivers::OptionInput{drivers::OptionValue(*i)};
+  if (auto d = v.value_exact<double>()) return drivers::OptionInput{drivers::OptionValue(*d)};
+  if (auto b = v.value_exact<bool>()) return drivers::OptionInput{drivers::OptionValue(*b)};
+  return std::nullopt;
+}
+
+// The keys of `t` but `skip`, as option inputs; a key of no option type is failed here.
+drivers::OptionInputs OptionInputsOf(const toml::table& t, const std::string& section,
+                                     std::initializer_list<const char*> skip, Reader& r) {
+  drivers::OptionInputs in;
+  for (const auto& [k, v] : t) {
+    const std::string key(k.str());
+    bool skipped = false;
+    for (const char* s : skip) skipped = skipped || key == s;
+    if (skipped) continue;
+    if (auto input = OptionInputOf(v)) in[key] = *input;
+    else r.Fail(section + "." + key, "expected a string, number or boolean, got " + Reader::TypeName(v));
+  }
+  return in;
+}
+
+std::string JoinNames(const std::vector<std::string>& names) {
+  std::string s;
+  for (const auto& n : names) s += (s.empty() ? "" : ", ") + n;
+  return s;
+}
+
+// [ptz] and [frames] against the driver table, then the rule between them. Both sections are
+// read even when absent (the mock defaults), so the rule is checked on every file.
+void ReadPtzAndFrames(const toml::table& root, Reader& r, Config* c) {
+  bool ptz_ok = false, frames_ok = false;
+  const drivers::PtzDriverSpec* driver = nullptr;
+  const drivers::FrameSourceSpec* source = nullptr;
+  drivers::OptionInputs ptz_in, frames_in;
+  const toml::table* ptz = r.Section(root, "ptz");
+  const toml::table* frames = r.Section(root, "frames");
+  if (ptz) {
+    if (const toml::node* n = ptz->get("driver"); n && !n->value_exact<std::string>())
+      r.Fail("ptz.driver", "expected a string, got " + Reader::TypeName(*n));
+    else if (n)
+      c->ptz.driver = *n->value_exact<std::string>();
+    ptz_in = OptionInputsOf(*ptz, "ptz", {"driver"}, r);
+  }
+  driver = drivers::FindPtzDriver(c->ptz.driver);
+  if (!driver) {
+    r.Fail("ptz.driver", "'" + c->ptz.driver + "' is not one of " + JoinNames(drivers::PtzDriverNames()));
+  } else {
+    auto v = drivers::ValidatePtzOptions(*driver, ptz_in);
+    if (auto* issues = std::get_if<drivers::OptionIssues>(&v)) {
+      for (const auto& i : *issues) r.Fail("ptz." + i.key, i.message);
+    } else {
+      c->ptz.options = std::get<drivers::OptionValues>(std::move(v));
+      ptz_ok = true;
+    }
+  }
+
+  if (frames) {
+    r.String(*frames, "frames", "source", &c->frames.source);
+    r.Integer(*frames, "frames", "grab_timeout_ms", &c->frames.grab_timeout_ms, 10, 60000);
+    frames_in = OptionInputsOf(*frames, "frames", {"source", "grab_timeout_ms"}, r);
+  }
+  source = drivers::FindFrameSource(c->frames.source);
+  if (!source) {
+    r.Fail("frames.source", "'" + c->frames.source + "' is not one of " + JoinNames(drivers::FrameSourceNames()));
+  } else {
+    auto v = drivers::ValidateFrameOptions(*source, frames_in);
+    if (auto* issues = std::get_if<drivers::OptionIssues>(&v)) {
+      for (const auto& i : *issues) r.Fail("frames." + i.key, i.message);
+    } else {
+      c->frames.options = std::get<drivers::OptionValues>(std::move(v));
+      frames_ok = true;
+    }
+  }
+
+  if (ptz_ok && frames_ok) {
+    if (auto why = drivers::CheckPairing(*driver, c->ptz.options, *source))
+      r.Fail("frames.source", frames ? *why : "no [frames] section, so the default 'mock' frames: " + *why);
+  }
+}
+
+// [mock]: the hidden true camera and head of the mock.
+void ParseMockSection(Reader& r, const toml::table& t, MockSection* m) {
+  r.CheckKeys(t, "mock", {"width", "height", "focal_wide_px", "focal_tele_px", "zoom_focal_table", "cx", "cy",
+                          "principal_point_shift_px", "distortion", "distortion_coeffs",
+                          "distortion_tele_coeffs", "pan_encoder_scale", "tilt_encoder_scale",
+                          "tilt_encoder_offset_deg", "collimation_deg", "trunnion_deg", "camera_roll_deg",
+                          "position_latency_ms", "backlash_deg", "max_speed_dps", "zoom_raw_max",
+                          "noise_sigma", "seed", "panorama_width"});
+  r.Integer(t, "mock", "width", &m->width, 16, 8192);
+  r.Integer(t, "mock", "height", &m->height, 16, 8192);
+  r.Number(t, "mock", "focal_wide_px", &m->focal_wide_px, 10, 1e6);
+  r.Number(t, "mock", "focal_tele_px", &m->focal_tele_px, 10, 1e6);
+  r.Number(t, "mock", "cx", &m->cx, 0, 8192);
+  r.Number(t, "mock", "cy", &m->cy, 0, 8192);
+  r.String(t, "mock", "distortion", &m->distortion, {"none", "poly", "analytic", "piecewise"});
+  r.NumberArray(t, "mock", "distortion_coeffs", &m->distortion_coeffs, -10, 10, 3);
+  r.NumberArray(t, "mock", "distortion_tele_coeffs", &m->distortion_tele_coeffs, -10, 10, 3);
+  r.Number(t, "mock", "pan_encoder_scale", &m->pan_encoder_scale, 0.5, 2);
+  r.Number(t, "mock", "tilt_encoder_scale", &m->tilt_encoder_scale, 0.5, 2);
+  r.Number(t, "mock", "tilt_encoder_offset_deg", &m->tilt_encoder_offset_deg, -10, 10);
+  r.Number(t, "mock", "collimation_deg", &m->collimation_deg, -10, 10);
+  r.Number(t, "mock", "trunnion_deg", &m->trunnion_deg, -10, 10);
+  r.Number(t, "mock", "camera_roll_deg", &m->camera_roll_deg, -45, 45);
+  r.Number(t, "mock", "position_latency_ms", &m->position_latency_ms, 0, 10000);
+  r.Number(t, "mock", "backlash_deg", &m->backlash_deg, 0, 5);
+  r.Number(t, "mock", "max_speed_dps", &m->max_speed_dps, 0.1, 10000);
+  r.Number(t, "mock", "zoom_raw_max", &m->zoom_raw_max, 1, 1e9);
+  r.Number(t, "mock", "noise_sigma", &m->noise_sigma, 0, 100);
+  r.Unsigned(t, "mock", "seed", &m->seed);
+  r.Integer(t, "mock", "panorama_width", &m->panorama_width, 256, 16384);
+  if (m->focal_tele_px < m->focal_wide_px) r.Fail("mock.focal_tele_px", "must not be below mock.focal_wide_px");
+
+  std::vector<double> shift;
+  r.NumberArray(t, "mock", "principal_point_shift_px", &shift, -8192, 8192, 2);
+  if (t.get("principal_point_shift_px")) {
+    if (shift.size() == 2) m->principal_point_shift_px = {shift[0], shift[1]};
+    else if (!r.failed()) r.Fail("mock.principal_point_shift_px", "expected [dx, dy]");
+  }
+  if (t.get("distortion_tele_coeffs") && m->distortion_tele_coeffs.size() != m->distortion_coeffs.size())
+    r.Fail("mock.distortion_tele_coeffs", "must have as many entries as mock.distortion_coeffs (" +
+                                              std::to_string(m->distortion_coeffs.size()) + ")");
+
+  if (const toml::node* n = t.get("zoom_focal_table")) {
+    const std::string name = "mock.zoom_focal_table";
+    const toml::array* a = n->as_array();
+    if (!a) return r.Fail(name, "expected an array of [zoom, focal_px] pairs, got " + Reader::TypeName(*n));
+    if (a->size() < 2 || a->size() > 64) return r.Fail(name, "needs 2 to 64 [zoom, focal_px] pairs");
+    std::vector<std::pair<double, double>> table;
+    for (size_t i = 0; i < a->size(); ++i) {
+      const std::string entry = name + "[" + std::to_string(i) + "]";
+      const toml::array* pair = a->get(i)->as_array();
+      if (!pair || pair->size() != 2) return r.Fail(entry, "expected [zoom, focal_px]");
+      double v[2];
+      for (size_t j = 0; j < 2; ++j) {
+        const toml::node& e = *pair->get(j);
+        if (auto x = e.value_exact<int64_t>()) v[j] = static_cast<double>(*x);
+        else if (auto y = e.value_exact<double>()) v[j] = *y;
+        else return r.Fail(entry, "expected a number, got " + Reader::TypeName(e));
+        if (!std::isfinite(v[j])) return r.Fail(entry, "must be finite");
+      }
+      if (v[0] < 0.0 || v[0] > 1.0) return r.Fail(entry, "zoom must be in [0, 1]");
+      if (v[1] < 10.0 || v[1] > 1e6) return r.Fail(entry, "focal_px must be in [10, 1e+06]");
+      if (i > 0 && !(v[0] > table.back().first)) return r.Fail(entry, "zoom must increase strictly");
+      table.emplace_back(v[0], v[1]);
+    }
+    if (table.front().first != 0.0 || table.back().first != 1.0)
+      return r.Fail(name, "must start at zoom 0 and end at zoom 1");
+    const bool rising = table.back().second >= table.front().second;
+    for (size_t i = 1; i < table.size(); ++i)
+      if (rising ? table[i].second < table[i - 1].second : table[i].second > table[i - 1].second)
+        return r.Fail(name + "[" + std::to_string(i) + "]", "focal_px must be monotone in zoom");
+    m->zoom_focal_table = std::move(table);
+    // The table is the focal law; the two end keys follow it, so nothing reads a stale value.
+    m->focal_wide_px = m->zoom_focal_table.front().second;
+    m->focal_tele_px = m->zoom_focal_table.back().second;
+  }
+}
+
 }  // namespace
 
 std::expected<Config, std::string> ParseConfig(const std::string& toml_text, const std::string& origin) {
@@ -178,40 +343,7 @@ std::expected<Config, std::string> ParseConfig(const std::string& toml_text, con
     if (c.daemon.socket_path.size() >= 108) r.Fail("daemon.socket", "longer than a Unix socket path may be (107)");
     if (c.daemon.state_directory.empty()) r.Fail("daemon.state_directory", "must not be empty");
   }
-  if (const toml::table* t = r.Section(root, "ptz")) {
-    r.String(*t, "ptz", "driver", &c.ptz.driver,
-             {"mock", "pelco-d", "visca", "visca-ip", "uvc", "cia402"});
-    for (const auto& [k, v] : *t) {
-      const std::string key(k.str());
-      if (key == "driver") continue;
-      if (auto s = v.value_exact<std::string>()) c.ptz.options[key] = *s;
-      else if (auto i = v.value_exact<int64_t>()) c.ptz.options[key] = std::to_string(*i);
-      else if (auto b = v.value_exact<bool>()) c.ptz.options[key] = *b ? "true" : "false";
-      else if (auto d = v.value_exact<double>()) {
-        std::ostringstream os;
-        os << *d;
-        c.ptz.options[key] = os.str();
-      } else {
-        r.Fail("ptz." + key, "expected a string, number or boolean, got " + Reader::TypeName(v));
-      }
-    }
-    if (c.ptz.driver != "mock" && c.ptz.driver != "visca-ip" && c.ptz.driver != "cia402" &&
-        !c.ptz.options.count("device") && !c.ptz.options.count("simulate"))
-      r.Fail("ptz.device", "required for driver '" + c.ptz.driver + "'");
-    if (c.ptz.driver == "visca-ip" && !c.ptz.options.count("host"))
-      r.Fail("ptz.host", "required for driver 'visca-ip'");
-  }
-  if (const toml::table* t = r.Section(root, "frames")) {
-    r.CheckKeys(*t, "frames", {"source", "device", "format", "width", "height", "grab_timeout_ms"});
-    r.String(*t, "frames", "source", &c.frames.source, {"mock", "v4l2"});
-    r.String(*t, "frames", "device", &c.frames.device);
-    r.String(*t, "frames", "format", &c.frames.format);
-    r.Integer(*t, "frames", "width", &c.frames.width, 16, 16384);
-    r.Integer(*t, "frames", "height", &c.frames.height, 16, 16384);
-    r.Integer(*t, "frames", "grab_timeout_ms", &c.frames.grab_timeout_ms, 10, 60000);
-    if (c.frames.source == "v4l2" && c.frames.device.empty())
-      r.Fail("frames.device", "required for source 'v4l2'");
-  }
+  ReadPtzAndFrames(root, r, &c);
   if (const toml::table* t = r.Section(root, "limits")) {
     r.CheckKeys(*t, "limits", {"pan_min_deg", "pan_max_deg", "tilt_min_deg", "tilt_max_deg",
                                "zoom_min", "zoom_max", "max_continuous_ms"});
@@ -230,17 +362,20 @@ std::expected<Config, std::string> ParseConfig(const std::string& toml_text, con
   if (const toml::table* t = r.Section(root, "recalibration")) {
     r.CheckKeys(*t, "recalibration", {"zoom_settings", "poses_per_zoom", "overlap", "distortion",
                                       "prior_sigma_deg", "max_rms_px", "max_focal_change",
-                                      "settle_timeout_ms", "principal_point_sigma_px"});
+                                      "settle_timeout_ms", "settle_interval_ms", "approach_deg",
+                                      "principal_point_sigma_px"});
     r.NumberArray(*t, "recalibration", "zoom_settings", &c.recalibration.zoom_settings, 0, 1, 32);
     r.Integer(*t, "recalibration", "poses_per_zoom", &c.recalibration.poses_per_zoom, 2, 64);
     r.Number(*t, "recalibration", "overlap", &c.recalibration.overlap, 0.1, 0.9);
     r.String(*t, "recalibration", "distortion", &c.recalibration.distortion,
              {"none", "poly", "analytic", "piecewise"});
-    r.Number(*t, "recalibration", "prior_sigma_deg", &c.recalibration.prior_sigma_deg, 1e-6, 90);
+    r.Number(*t, "recalibration", "prior_sigma_deg", &c.recalibration.prior_sigma_deg, 0, 90);
     r.Number(*t, "recalibration", "principal_point_sigma_px", &c.recalibration.principal_point_sigma_px, 0, 100000);
     r.Number(*t, "recalibration", "max_rms_px", &c.recalibration.max_rms_px, 0.01, 100);
     r.Number(*t, "recalibration", "max_focal_change", &c.recalibration.max_focal_change, 0.001, 10);
     r.Integer(*t, "recalibration", "settle_timeout_ms", &c.recalibration.settle_timeout_ms, 100, 600000);
+    r.Integer(*t, "recalibration", "settle_interval_ms", &c.recalibration.settle_interval_ms, 0, 60000);
+    r.Number(*t, "recalibration", "approach_deg", &c.recalibration.approach_deg, 0, 10);
     if (c.recalibration.zoom_settings.empty())
       r.Fail("recalibration.zoom_settings", "needs at least one zoom setting");
   }
@@ -256,29 +391,7 @@ std::expected<Config, std::string> ParseConfig(const std::string& toml_text, con
     r.String(*t, "monitor", "action", &c.monitor.action, {"warn", "recalibrate"});
     r.Integer(*t, "monitor", "min_interval_s", &c.monitor.min_interval_s, 0, 86400 * 365);
   }
-  if (const toml::table* t = r.Section(root, "mock")) {
-    r.CheckKeys(*t, "mock", {"width", "height", "focal_wide_px", "focal_tele_px", "cx", "cy",
-                             "distortion", "distortion_coeffs", "pan_encoder_scale",
-                             "tilt_encoder_scale", "max_speed_dps", "zoom_raw_max", "noise_sigma", "seed",
-                             "panorama_width"});
-    r.Integer(*t, "mock", "width", &c.mock.width, 16, 8192);
-    r.Integer(*t, "mock", "height", &c.mock.height, 16, 8192);
-    r.Number(*t, "mock", "focal_wide_px", &c.mock.focal_wide_px, 10, 1e6);
-    r.Number(*t, "mock", "focal_tele_px", &c.mock.focal_tele_px, 10, 1e6);
-    r.Number(*t, "mock", "cx", &c.mock.cx, 0, 8192);
-    r.Number(*t, "mock", "cy", &c.mock.cy, 0, 8192);
-    r.String(*t, "mock", "distortion", &c.mock.distortion, {"none", "poly", "analytic", "piecewise"});
-    r.NumberArray(*t, "mock", "distortion_coeffs", &c.mock.distortion_coeffs, -10, 10, 3);
-    r.Number(*t, "mock", "pan_encoder_scale", &c.mock.pan_encoder_scale, 0.5, 2);
-    r.Number(*t, "mock", "tilt_encoder_scale", &c.mock.tilt_encoder_scale, 0.5, 2);
-    r.Number(*t, "mock", "max_speed_dps", &c.mock.max_speed_dps, 0.1, 10000);
-    r.Number(*t, "mock", "zoom_raw_max", &c.mock.zoom_raw_max, 1, 1e9);
-    r.Number(*t, "mock", "noise_sigma", &c.mock.noise_sigma, 0, 100);
-    r.Unsigned(*t, "mock", "seed", &c.mock.seed);
-    r.Integer(*t, "mock", "panorama_width", &c.mock.panorama_width, 256, 16384);
-    if (c.mock.focal_tele_px < c.mock.focal_wide_px)
-      r.Fail("mock.focal_tele_px", "must not be below mock.focal_wide_px");
-  }
+  if (const toml::table* t = r.Section(root, "mock")) ParseMockSection(r, *t, &c.mock);
   if (r.failed()) return std::unexpected(r.errors());
   return c;
 }

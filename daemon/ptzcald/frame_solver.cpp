@@ -6,11 +6,12 @@
 
 namespace ptzcal::daemon {
 
-calib::ImageSelfCalOptions FrameSolverOptions(const RecalibrationSection& plan) {
+calib::ImageSelfCalOptions FrameSolverOptions(const ZoomSolveInput& input, const RecalibrationSection& plan) {
   calib::ImageSelfCalOptions o;
   if (auto d = calib::ParseDistortionModel(plan.distortion)) o.solve.distortion = *d;
   o.solve.prior_sigma_deg = plan.prior_sigma_deg;
-  o.solve.estimate_encoder_scale = true;
+  // A head record already corrects the angles (FrameSolverFrames); otherwise the scales are measured.
+  o.solve.estimate_encoder_scale = !input.head;
   if (plan.principal_point_sigma_px > 0.0) o.solve.principal_point_sigma_px = plan.principal_point_sigma_px;
   return o;
 }
@@ -19,7 +20,11 @@ std::vector<calib::ImageFrame> FrameSolverFrames(const ZoomSolveInput& input) {
   std::vector<calib::ImageFrame> frames;
   for (size_t i = 0; i < input.frames.size(); ++i) {
     const CalibrationFrame& f = input.frames[i];
-    frames.push_back({"pose" + std::to_string(i), f.grey, f.pan_deg, f.tilt_deg, 0});
+    if (input.head)  // true = scale x reported + offset (docs/bundle.md)
+      frames.push_back({"pose" + std::to_string(i), f.grey, input.head->pan_scale * f.pan_deg,
+                        input.head->tilt_scale * f.tilt_deg + input.head->tilt_offset_deg, 0});
+    else
+      frames.push_back({"pose" + std::to_string(i), f.grey, f.pan_deg, f.tilt_deg, 0});
   }
   return frames;
 }
@@ -46,8 +51,8 @@ std::expected<ZoomCalibration, std::string> ZoomCalibrationFromResult(const Zoom
               s.cx.value_or(0.0), s.cy.value_or(0.0)};
   z.rms_px = r.bundle->rms_px;
   z.frames = static_cast<int>(pr.frames.size());
-  z.pan_scale = r.bundle->encoder.pan_scale;
-  z.tilt_scale = r.bundle->encoder.tilt_scale;
+  z.pan_scale = input.head ? input.head->pan_scale : r.bundle->encoder.pan_scale;
+  z.tilt_scale = input.head ? input.head->tilt_scale : r.bundle->encoder.tilt_scale;
   return z;
 }
 
@@ -55,7 +60,7 @@ SolveFn MakeFrameSolver() {
   return [](const ZoomSolveInput& input, const RecalibrationSection& plan, const std::atomic<bool>& cancel,
             const SolveProgress& progress) -> std::expected<ZoomCalibration, std::string> {
     const std::vector<calib::ImageFrame> frames = FrameSolverFrames(input);
-    calib::ImageSelfCalOptions o = FrameSolverOptions(plan);
+    calib::ImageSelfCalOptions o = FrameSolverOptions(input, plan);
     o.cancelled = [&cancel] { return cancel.load(); };
     o.progress = progress;
     auto r = calib::SelfCalibrateFromImages(frames, o);

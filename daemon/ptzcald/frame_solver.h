@@ -15,8 +15,8 @@
 namespace ptzcal::daemon {
 
 // The pipeline options a recalibration plan asks for (distortion model, angle prior sigma,
-// encoder scale, principal point prior sigma).
-calib::ImageSelfCalOptions FrameSolverOptions(const RecalibrationSection& plan);
+// encoder scale unless a head record corrects the angles, principal point prior sigma).
+calib::ImageSelfCalOptions FrameSolverOptions(const ZoomSolveInput& input, const RecalibrationSection& plan);
 // The job's frames as the pipeline's input: ids pose0, pose1, ...; one zoom group.
 std::vector<calib::ImageFrame> FrameSolverFrames(const ZoomSolveInput& input);
 // The committed form of a result; an error for a failed, unconverged or unobservable one.
