@@ -3,6 +3,8 @@
 #include <algorithm>
 
 #include "calib/imagecal/image_selfcal.h"
+#include "daemon/ptzcald/errors.h"
+#include "daemon/ptzcald/errors.h"
 
 namespace ptzcal::daemon {
 
@@ -29,18 +31,18 @@ std::vector<calib::ImageFrame> FrameSolverFrames(const ZoomSolveInput& input) {
   return frames;
 }
 
-std::expected<ZoomCalibration, std::string> ZoomCalibrationFromResult(const ZoomSolveInput& input,
-                                                                      const calib::ImageSelfCalResult& r) {
+Result<ZoomCalibration> ZoomCalibrationFromResult(const ZoomSolveInput& input, const calib::ImageSelfCalResult& r) {
   const calib::io::ProblemResult& pr = r.result;
-  if (!pr.ok) return std::unexpected(pr.error);
+  if (!pr.ok) return MakeError(Errc::kPoorlyDetermined, pr.error);
   // A solve that stopped without converging is not a calibration, however good it looks.
-  if (!pr.converged) return std::unexpected("the solver did not converge: " + pr.termination.value_or(""));
+  if (!pr.converged)
+    return MakeError(Errc::kNotConverged, "the solver did not converge: " + pr.termination.value_or(""));
   for (const std::string& u : pr.unobservable)
     if (u == "focal" || u == "fx" || u == "fy" || u == "principal_point")
-      return std::unexpected("the poses leave " + u + " unobservable");
-  if (pr.frames.empty() || !r.bundle) return std::unexpected(std::string("the solve ended before the bundle"));
+      return MakeError(Errc::kPoorlyDetermined, "the poses leave " + u + " unobservable");
+  if (pr.frames.empty() || !r.bundle) return MakeError(Errc::kPoorlyDetermined, "the solve ended before the bundle");
   const calib::io::FrameResult& ref = pr.frames[0];
-  if (!ref.stddev) return std::unexpected(std::string("no uncertainty could be computed for the result"));
+  if (!ref.stddev) return MakeError(Errc::kPoorlyDetermined, "no uncertainty could be computed for the result");
   ZoomCalibration z;
   z.zoom = input.zoom;
   z.zoom_raw = input.zoom_raw;
@@ -58,13 +60,13 @@ std::expected<ZoomCalibration, std::string> ZoomCalibrationFromResult(const Zoom
 
 SolveFn MakeFrameSolver() {
   return [](const ZoomSolveInput& input, const RecalibrationSection& plan, const std::atomic<bool>& cancel,
-            const SolveProgress& progress) -> std::expected<ZoomCalibration, std::string> {
+            const SolveProgress& progress) -> Result<ZoomCalibration> {
     const std::vector<calib::ImageFrame> frames = FrameSolverFrames(input);
     calib::ImageSelfCalOptions o = FrameSolverOptions(input, plan);
     o.cancelled = [&cancel] { return cancel.load(); };
     o.progress = progress;
     auto r = calib::SelfCalibrateFromImages(frames, o);
-    if (!r) return std::unexpected(r.error().ToString());
+    if (!r) return std::unexpected(FromCalib(r.error()));
     return ZoomCalibrationFromResult(input, *r);
   };
 }

@@ -20,8 +20,7 @@ calib::ImageSelfCalOptions FrameSolverOptions(const ZoomSolveInput& input, const
 // The job's frames as the pipeline's input: ids pose0, pose1, ...; one zoom group.
 std::vector<calib::ImageFrame> FrameSolverFrames(const ZoomSolveInput& input);
 // The committed form of a result; an error for a failed, unconverged or unobservable one.
-std::expected<ZoomCalibration, std::string> ZoomCalibrationFromResult(const ZoomSolveInput& input,
-                                                                      const calib::ImageSelfCalResult& result);
+Result<ZoomCalibration> ZoomCalibrationFromResult(const ZoomSolveInput& input, const calib::ImageSelfCalResult& result);
 
 SolveFn MakeFrameSolver();
 

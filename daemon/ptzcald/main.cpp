@@ -117,7 +117,7 @@ int PtzcaldMain(int argc, char** argv, const ptzcal::daemon::HardwareContext& co
 
   auto store = CalibrationStore::Open(config->daemon.state_directory);
   if (!store) {
-    PTZCAL_LOG(kLog, kError) << store.error();
+    PTZCAL_LOG(kLog, kError) << store.error().message;
     return 1;
   }
   auto hw = MakeHardware(*config, context);

@@ -313,7 +313,7 @@ TEST_F(CliSelfcalTest, ImagePathAndDaemonFrameSolverGiveTheSameCalibration) {
 
   std::atomic<bool> cancel{false};
   auto z = daemon::MakeFrameSolver()(input, plan, cancel, nullptr);
-  ASSERT_TRUE(z.has_value()) << z.error();
+  ASSERT_TRUE(z.has_value()) << z.error().message;
   const json& f0 = res.at("frames").at(0);
   const auto same = [](double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); };
   EXPECT_PRED2(same, f0.at("fx").get<double>(), z->intrinsics.fx);
