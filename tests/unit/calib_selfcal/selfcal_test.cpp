@@ -430,3 +430,104 @@ TEST(SelfcalTest, ParsesMethodsFixListsAndLosses) {
 
 }  // namespace
 }  // namespace ptzcal::calib::selfcal
+
+namespace ptzcal::calib::selfcal {
+namespace {
+
+// Frames no pair links to the reference are left out by name, with the reason, and the rest is
+// solved: every input frame is in `frames` or in `left_out`, and a warning names each.
+TEST(SelfcalHonestResults, FramesThatCannotBeLinkedAreLeftOutByName) {
+  SyntheticProblemOptions o;
+  o.num_frames = 4;
+  o.noise_px = 0.3;
+  o.seed = 12;
+  SyntheticProblem s = Make(o);
+  io::MatchProblem p = s.problem;
+  // Two frames matched only with each other: an island the chain cannot reach.
+  p.frames.push_back({"island_a", std::nullopt, std::nullopt});
+  p.frames.push_back({"island_b", std::nullopt, std::nullopt});
+  io::MatchPair island{"island_a", "island_b", {}};
+  for (int i = 0; i < 20; ++i) island.points.emplace_back(10.0 + 25 * i, 30.0 + 11 * i, 14.0 + 25 * i, 29.0 + 11 * i);
+  p.pairs.push_back(island);
+  Options opts;
+  opts.method = Method::kAuto;
+  const io::ProblemResult r = SolveProblem(p, opts);
+  ASSERT_TRUE(r.ok) << r.error;
+  ASSERT_EQ(r.frames.size(), 4u);
+  ASSERT_EQ(r.left_out.size(), 2u);
+  EXPECT_EQ(r.left_out[0].id, "island_a");
+  EXPECT_EQ(r.left_out[1].id, "island_b");
+  for (const io::LeftOutFrame& l : r.left_out) {
+    EXPECT_THAT(l.reason, HasSubstr("cannot be linked to the reference"));
+    EXPECT_THAT(r.warnings, Contains(HasSubstr("\"" + l.id + "\" left out")));
+  }
+  // Still right on the frames it kept.
+  EXPECT_NEAR(r.frames[0].intrinsics.fx, s.truth.frames[0].intrinsics.fx, 0.01 * s.truth.frames[0].intrinsics.fx);
+  const nlohmann::json j = nlohmann::json::parse(io::ResultsToJson({1, {r}}));
+  ASSERT_EQ(j["results"][0]["left_out"].size(), 2u);
+  EXPECT_EQ(j["results"][0]["left_out"][1]["id"], "island_b");
+  EXPECT_EQ(j["results"][0]["status"], "ok");
+}
+
+// A bundle stopped by its iteration limit says so: status not-converged, the solver's message.
+TEST(SelfcalHonestResults, IterationLimitGivesNotConverged) {
+  SyntheticProblemOptions o;
+  o.num_frames = 5;
+  o.noise_px = 0.5;
+  o.seed = 4;
+  const SyntheticProblem s = Make(o);
+  Options opts;
+  opts.method = Method::kRotatingBundle;
+  opts.distortion = DistortionModel::kPoly;
+  opts.max_iterations = 1;
+  const io::ProblemResult r = SolveProblem(s.problem, opts);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_FALSE(r.converged);
+  EXPECT_EQ(r.Status(), "not-converged");
+  ASSERT_TRUE(r.termination.has_value());
+  EXPECT_THAT(*r.termination, HasSubstr("NO_CONVERGENCE"));
+  EXPECT_FALSE(ExportFrame(r, r.frames[0].id, "c", s.problem.image_size, nullptr).has_value());
+  opts.max_iterations = 100;
+  const io::ProblemResult converged = SolveProblem(s.problem, opts);
+  EXPECT_TRUE(converged.converged) << converged.termination.value_or("");
+  EXPECT_EQ(converged.Status(), "ok");
+}
+
+// An unobservable parameter is null in JSON and never exported as a number: a camera matrix
+// without its focal length is refused; a distortion that could not be estimated is exported as
+// the model's identity with a warning in the file.
+TEST(SelfcalHonestResults, UnobservableParametersAreNullAndNeverExportedAsNumbers) {
+  io::ProblemResult r;
+  r.id = "p";
+  r.ok = true;
+  r.method = "rotating-bundle";
+  io::FrameResult f;
+  f.id = "f0";
+  f.intrinsics = Intrinsics::SquarePixels(900.0, 321.0, 242.0);
+  r.frames = {f};
+  r.distortion = Distortion::Identity(DistortionModel::kPoly);
+  r.distortion->coeffs = {0.31, -0.2, 0.0};  // what a solver stopped at, not an estimate
+  r.unobservable = {"distortion"};
+  const nlohmann::json j = nlohmann::json::parse(io::ResultsToJson({1, {r}}));
+  EXPECT_TRUE(j["results"][0]["distortion"]["coefficients"][0].is_null());
+  EXPECT_TRUE(j["results"][0]["distortion"]["coefficients"][1].is_null());
+  std::vector<std::string> warnings;
+  auto e = ExportFrame(r, "f0", "p/f0", {640, 480}, &warnings);
+  ASSERT_TRUE(e.has_value()) << e.error().message;
+  EXPECT_EQ(e->distortion.coeffs[0], 0.0);
+  EXPECT_EQ(e->distortion.coeffs[1], 0.0);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_THAT(warnings[0], HasSubstr("distortion is unobservable"));
+  const std::string yaml = io::ToOpenCvYaml(*e);
+  EXPECT_THAT(yaml, HasSubstr("# warning: the distortion is unobservable"));
+  EXPECT_THAT(yaml, Not(HasSubstr("0.31")));
+  r.unobservable = {"focal"};
+  auto refused = ExportFrame(r, "f0", "p/f0", {640, 480}, nullptr);
+  ASSERT_FALSE(refused.has_value());
+  EXPECT_THAT(refused.error().message, HasSubstr("focal is unobservable"));
+  const nlohmann::json jf = nlohmann::json::parse(io::ResultsToJson({1, {r}}));
+  EXPECT_TRUE(jf["results"][0]["frames"][0]["fx"].is_null());
+}
+
+}  // namespace
+}  // namespace ptzcal::calib::selfcal
