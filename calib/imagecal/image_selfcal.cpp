@@ -505,6 +505,8 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
   out.num_tracks = solution.num_tracks;
   out.num_observations = solution.num_observations;
   for (const io::FrameResult& f : out.result.frames) out.bundle_frames.push_back(FrameIndexById(frames, f.id));
+  out.observations = std::move(solution.observations);
+  for (BundleObservation& o : out.observations) o.frame = out.bundle_frames[o.frame];
   // A frame left out is named with what its pairs reported.
   for (io::LeftOutFrame& l : out.result.left_out) {
     const int i = FrameIndexById(frames, l.id);

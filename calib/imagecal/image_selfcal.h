@@ -117,6 +117,8 @@ struct ImageSelfCalResult {
   // The bundle behind the result, when the pipeline ended in it (its frames are result.frames).
   std::optional<RotatingBundleResult> bundle;
   std::vector<int> bundle_frames;    // result frame -> input frame index
+  // The tracks the bundle solved, with `frame` an input frame index (point: into bundle->rays).
+  std::vector<BundleObservation> observations;
   std::vector<ImagePairReport> pairs;
   std::vector<vision::Features> features;  // per input frame
   int num_tracks = 0;

@@ -296,6 +296,7 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
     r.warnings.push_back(std::to_string(removed) + " tracks left out: inconsistent with the first solve, solved again without them");
   if (solution) {
     solution->bundle = br;
+    solution->observations = bp.observations;
     solution->num_tracks = br.rays.empty() ? 0 : static_cast<int>(br.rays.size()) - removed;
     solution->num_observations = static_cast<int>(bp.observations.size());
     solution->removed_tracks = removed;

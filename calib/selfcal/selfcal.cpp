@@ -474,7 +474,10 @@ ProblemResult SolveLinked(const MatchProblem& p, const internal::Links& links, c
       // the bundle.
       ProblemResult refined = Finish(p, internal::Refine(p, links, best, Method::kRotatingBundle, options, solution));
       if (!refined.ok) {
-        if (solution) solution->bundle.reset();
+        if (solution) {
+          solution->bundle.reset();
+          solution->observations.clear();
+        }
         best.warnings.push_back("rotating-bundle failed, closed form reported: " + refined.error);
         return best;
       }

@@ -111,6 +111,8 @@ Result<std::pair<Loss, double>> ParseLoss(std::string_view text);
 struct Solution {
   io::ProblemResult result;
   std::optional<RotatingBundleResult> bundle;
+  // The tracks the final bundle solved (frame: index into result.frames; point: into bundle->rays).
+  std::vector<BundleObservation> observations;
   int num_tracks = 0;
   int num_observations = 0;
   int removed_tracks = 0;  // inconsistent after the first solve (reject_outlier_tracks)

@@ -1,9 +1,9 @@
 #include "daemon/ptzcald/frame_solver.h"
 
 #include <algorithm>
+#include <map>
 
 #include "calib/imagecal/image_selfcal.h"
-#include "daemon/ptzcald/errors.h"
 #include "daemon/ptzcald/errors.h"
 
 namespace ptzcal::daemon {
@@ -51,6 +51,8 @@ Result<ZoomCalibration> ZoomCalibrationFromResult(const ZoomSolveInput& input, c
   const calib::io::IntrinsicsStddev& s = *ref.stddev;
   z.stddev = {s.fx.value_or(s.fy.value_or(0.0)), s.fy.value_or(s.fx.value_or(0.0)), s.skew.value_or(0.0),
               s.cx.value_or(0.0), s.cy.value_or(0.0)};
+  // The tracks the bundle used, in input frame indices (for the joint head estimate).
+  if (input.tracks_out) *input.tracks_out = r.observations;
   z.rms_px = r.bundle->rms_px;
   z.frames = static_cast<int>(pr.frames.size());
   z.pan_scale = input.head ? input.head->pan_scale : r.bundle->encoder.pan_scale;
