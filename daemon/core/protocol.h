@@ -18,7 +18,7 @@
 namespace ptzcal::daemon {
 
 inline constexpr int kProtoMajor = 1;
-inline constexpr int kProtoMinor = 0;
+inline constexpr int kProtoMinor = 1;  // 1: the `metrics` command
 inline constexpr size_t kDefaultMaxLineBytes = 65536;
 
 struct Request {

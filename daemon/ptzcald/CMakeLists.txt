@@ -12,7 +12,7 @@ ptzcal_add_library(ptzcal_daemon_journal
 ptzcal_add_library(ptzcal_daemon_server
   SRCS server.cpp client_connections.cpp server_state.cpp commands.cpp commands_head.cpp
        commands_job.cpp commands_calibration.cpp commands_admin.cpp drift_watch.cpp json_shapes.cpp
-       zoom_query.cpp errors.cpp device_worker.cpp recalibration_job.cpp calibration_store.cpp hardware.cpp
+       zoom_query.cpp errors.cpp telemetry.cpp device_worker.cpp recalibration_job.cpp calibration_store.cpp hardware.cpp
        frame_solver.cpp drift_monitor.cpp head_motion.cpp zoom_bootstrap.cpp pointing.cpp
   DEPS ptzcal_daemon_core ptzcal_daemon_config ptzcal_drivers_registry ptzcal_driver_common ptzcal_drivers_mock
        ptzcal_calib_zoom ptzcal_calib_io ptzcal_calib_vision ptzcal_calib_imagecal ptzcal_calib_pantilt

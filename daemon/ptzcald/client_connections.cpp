@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "daemon/core/log.h"
+#include "daemon/ptzcald/metrics.h"
 
 namespace ptzcal::daemon {
 namespace {
@@ -32,6 +33,7 @@ void ClientConnections::Accept(int listen_fd) {
 
 int ClientConnections::Adopt(drivers::UniqueFd fd) {
   if (static_cast<int>(clients_.size()) >= limits_.max_clients) {
+    DaemonMetricsRegistry().CountProtocolError(WireName(Errc::kBusy));
     const std::string line = EncodeError(nullptr, Errc::kBusy, "too many clients");
     (void)!send(fd.get(), line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
     return 0;  // fd closes here
@@ -88,6 +90,7 @@ void ClientConnections::Read(Client& c) {
         const auto st = c.in.Next(&line);
         if (st == LineSplitter::Status::kNone) break;
         if (st == LineSplitter::Status::kOversize) {
+          DaemonMetricsRegistry().CountProtocolError(WireName(Errc::kLineTooLong));
           Queue(c, EncodeError(nullptr, Errc::kLineTooLong,
                                "request line longer than " + std::to_string(limits_.max_line_bytes) +
                                    " bytes; discarded"));

@@ -1,7 +1,8 @@
-// The daemon's own commands: status, subscribe, reload (also on SIGHUP), log-level.
+// The daemon's own commands: status, subscribe, reload (also on SIGHUP), log-level, metrics.
 #include "daemon/core/log.h"
 #include "daemon/ptzcald/commands.h"
 #include "daemon/ptzcald/json_shapes.h"
+#include "daemon/ptzcald/telemetry.h"
 
 namespace ptzcal::daemon {
 namespace {
@@ -60,11 +61,17 @@ void LogLevelCmd(ServerState& s, const Call& call) {
   s.Reply(call, {{"category", cat}, {"level", ToString(l)}});
 }
 
+// The Prometheus text of the fleet metrics (docs/telemetry.md).
+void Metrics(ServerState& s, const Call& call) {
+  s.Reply(call, {{"format", "prometheus-text"}, {"content", RenderMetrics(s)}});
+}
+
 constexpr CommandEntry kAdminCommands[] = {
     {"status", Status},
     {"subscribe", Subscribe},
     {"reload", ReloadConfiguration},
     {"log-level", LogLevelCmd},
+    {"metrics", Metrics},
 };
 
 }  // namespace

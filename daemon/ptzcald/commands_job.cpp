@@ -6,6 +6,7 @@
 
 #include "daemon/core/log.h"
 #include "daemon/ptzcald/commands.h"
+#include "daemon/ptzcald/metrics.h"
 
 namespace ptzcal::daemon {
 namespace {
@@ -22,6 +23,7 @@ void JobEvent(ServerState& s, int requester, std::string_view cls, const nlohman
 void FinishJob(ServerState& s, JobOutcome outcome) {
   if (!s.job) return;
   ServerState::Job& job = *s.job;
+  ScopedLogContext log_context(job.id, "");
   if (job.thread.joinable()) job.thread.join();
   nlohmann::json ev{{"job", job.id}, {"state", ToString(outcome.state)}};
   if (outcome.state == JobOutcome::State::kDone) {
@@ -52,6 +54,7 @@ void FinishJob(ServerState& s, JobOutcome outcome) {
     PTZCAL_LOG(kLog, kWarning) << "job " << job.id << " " << ToString(outcome.state) << ": " << outcome.error.message;
   }
   JobEvent(s, job.requester, "JOB", ev);
+  DaemonMetricsRegistry().CountRecalibration(ev["state"].get<std::string>());
   s.last_job_result = ev;
   s.job.reset();
 }
@@ -105,6 +108,8 @@ void StartJob(ServerState& s, std::vector<double> zooms, int requester, const nl
   JobEvent(s, requester, "JOB", {{"job", job->id}, {"state", "running"}});
   PTZCAL_LOG(kLog, kNotice) << "job " << job->id << ": recalibration started";
   job->thread = std::thread([&s, job, req] {
+    // Every message of the job's thread carries its number (PTZCAL_JOB in the journal).
+    ScopedLogContext log_context(job->id, "");
     auto emit = [&s, job](nlohmann::json p) {
       s.out.Post([&s, job, p] {
         if (s.job.get() != job) return;

@@ -1,5 +1,7 @@
 #include "daemon/ptzcald/errors.h"
 
+#include "daemon/ptzcald/telemetry.h"
+
 namespace ptzcal::daemon {
 
 Errc FromDriver(drivers::Errc code) {
@@ -18,7 +20,11 @@ Errc FromDriver(drivers::Errc code) {
   return Errc::kDevice;
 }
 
-Error FromDriver(const drivers::Error& error) { return {FromDriver(error.code), error.ToString()}; }
+// Every driver error the daemon turns into its own passes here once: the place to count it.
+Error FromDriver(const drivers::Error& error) {
+  CountDeviceError(error);
+  return {FromDriver(error.code), error.ToString()};
+}
 
 Errc FromCalib(calib::Errc code) {
   switch (code) {

@@ -75,6 +75,36 @@ DaemonMetrics::DaemonMetrics() {
   for (const char* outcome : {"done", "failed", "cancelled"}) recalibrations[outcome] = 0;
 }
 
+void MetricsRegistry::CountRecalibration(std::string_view outcome) {
+  std::lock_guard lock(mutex_);
+  metrics_.CountRecalibration(outcome);
+}
+
+void MetricsRegistry::CountDeviceError(std::string_view kind) {
+  std::lock_guard lock(mutex_);
+  metrics_.CountDeviceError(kind);
+}
+
+void MetricsRegistry::CountProtocolError(std::string_view code) {
+  std::lock_guard lock(mutex_);
+  metrics_.CountProtocolError(code);
+}
+
+void MetricsRegistry::ObserveLoopLatency(double seconds) {
+  std::lock_guard lock(mutex_);
+  metrics_.loop_latency.Observe(seconds);
+}
+
+DaemonMetrics MetricsRegistry::Snapshot() const {
+  std::lock_guard lock(mutex_);
+  return metrics_;
+}
+
+MetricsRegistry& DaemonMetricsRegistry() {
+  static MetricsRegistry* registry = new MetricsRegistry;  // never destroyed: threads may outlive main
+  return *registry;
+}
+
 std::string EscapeLabelValue(std::string_view value) {
   std::string out;
   out.reserve(value.size());

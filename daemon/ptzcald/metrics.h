@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <map>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -58,6 +59,24 @@ struct DaemonMetrics {
   void CountDeviceError(std::string_view kind) { ++device_errors[std::string(kind)]; }
   void CountProtocolError(std::string_view code) { ++protocol_errors[std::string(code)]; }
 };
+
+// The counters and the latency histogram, bumped from the loop, the job thread and the device
+// thread alike; Snapshot() copies them for rendering. One per process (DaemonMetricsRegistry()),
+// so that the code that meets an error counts it where it is, without a path back to the loop.
+class MetricsRegistry {
+ public:
+  void CountRecalibration(std::string_view outcome);
+  void CountDeviceError(std::string_view kind);
+  void CountProtocolError(std::string_view code);
+  void ObserveLoopLatency(double seconds);
+  DaemonMetrics Snapshot() const;
+
+ private:
+  mutable std::mutex mutex_;
+  DaemonMetrics metrics_;
+};
+
+MetricsRegistry& DaemonMetricsRegistry();
 
 // The exposition text at time now_unix_s (for the calibration's age). Every metric has its HELP
 // and TYPE lines even when it has no sample yet (no calibration, no drift measurement).

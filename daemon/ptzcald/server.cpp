@@ -13,11 +13,14 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 
 #include "daemon/core/log.h"
 #include "daemon/ptzcald/commands.h"
+#include "daemon/ptzcald/metrics.h"
+#include "daemon/ptzcald/telemetry.h"
 
 namespace ptzcal::daemon {
 namespace {
@@ -129,13 +132,19 @@ void Server::OpenDevices() {
       [](Devices& d) {
         Opened o;
         if (d.ptz) {
-          if (auto r = d.ptz->Open(); !r) o.error += "ptz: " + r.error().ToString();
+          if (auto r = d.ptz->Open(); !r) {
+            CountDeviceError(r.error());
+            o.error += "ptz: " + r.error().ToString();
+          }
           else o.caps = d.ptz->Capabilities();
         }
         if (d.frames) {
           auto r = d.frames->Open();
           if (r) r = d.frames->Start();
-          if (!r) o.error += (o.error.empty() ? "" : "; ") + std::string("frames: ") + r.error().ToString();
+          if (!r) {
+            CountDeviceError(r.error());
+            o.error += (o.error.empty() ? "" : "; ") + std::string("frames: ") + r.error().ToString();
+          }
         }
         return o;
       },
@@ -178,6 +187,8 @@ int Server::Run() {
   PTZCAL_LOG(kLog, kNotice) << "ptzcald " << s.options.release << " ready on " << socket_path << " (ptz "
                             << worker_->ptz_name() << ", frames " << worker_->frames_name() << ")";
 
+  PollTelemetry(s);  // the first textfile at once, not an interval after the start
+
   std::vector<pollfd> fds;
   while (!stop_) {
     ArmTimer();
@@ -193,6 +204,15 @@ int Server::Run() {
       PTZCAL_LOG(kLog, kError) << "poll: " << std::strerror(errno);
       break;
     }
+    // ptzcal_loop_latency_seconds: from the wake-up to the next poll, what every client waits.
+    const auto woke = std::chrono::steady_clock::now();
+    struct ObserveOnExit {
+      std::chrono::steady_clock::time_point since;
+      ~ObserveOnExit() {
+        DaemonMetricsRegistry().ObserveLoopLatency(
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count());
+      }
+    } observe{woke};
     if (fds[3].revents & POLLIN) OnSignals();
     if (fds[1].revents & POLLIN) DrainPosted();
     if (fds[2].revents & POLLIN) {
@@ -241,9 +261,15 @@ void Server::OnSignals() {
 void Server::ArmTimer() {
   const ServerState& s = *state_;
   const bool fast = !s.move_waiters.empty() || s.monitor_watch.has_value() || clients_.AnySubscriber("position");
-  const int64_t period_ns = fast                ? kTimerPeriodMs * 1000000LL
-                            : watchdog_usec_ > 0 ? static_cast<int64_t>(watchdog_usec_) * 500LL
-                                                 : 0;
+  int64_t period_ns = fast                ? kTimerPeriodMs * 1000000LL
+                      : watchdog_usec_ > 0 ? static_cast<int64_t>(watchdog_usec_) * 500LL
+                                           : 0;
+  // The [telemetry] textfile is due every interval_s: the timer wakes for it too (at most that
+  // often), and OnTimer writes it when due.
+  if (!fast && !s.options.config.telemetry.textfile.empty()) {
+    const int64_t textfile_ns = static_cast<int64_t>(s.options.config.telemetry.interval_s) * 1000000000LL;
+    if (period_ns == 0 || textfile_ns < period_ns) period_ns = textfile_ns;
+  }
   if (period_ns == timer_period_ns_) return;
   timer_period_ns_ = period_ns;
   itimerspec its{};
@@ -255,6 +281,7 @@ void Server::ArmTimer() {
 
 void Server::OnTimer() {
   const int64_t now = state_->now_ms();
+  PollTelemetry(*state_);
   if (watchdog_usec_ > 0 && (now - last_watchdog_ms_) * 2000 >= static_cast<int64_t>(watchdog_usec_)) {
     sd_notify(0, "WATCHDOG=1");
     last_watchdog_ms_ = now;

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 
+#include "daemon/ptzcald/metrics.h"
+
 namespace ptzcal::daemon {
 
 int64_t MonotonicMs() {
@@ -40,6 +42,7 @@ void ServerState::ReplyTo(int client, const nlohmann::json& id, std::string_view
 }
 
 void ServerState::FailTo(int client, const nlohmann::json& id, const Error& error) {
+  DaemonMetricsRegistry().CountProtocolError(WireName(error.code));
   out.Reply(client, EncodeError(id, error));
 }
 

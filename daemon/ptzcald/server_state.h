@@ -132,6 +132,11 @@ struct ServerState {
   std::optional<MonitorWatch> monitor_watch;
   bool monitor_grab_pending = false;
   WorkQueue compute;
+  // The [telemetry] textfile (telemetry.h): written on a thread of its own, never by the loop.
+  WorkQueue telemetry_writer;
+  int64_t last_textfile_ms = -1;
+  std::shared_ptr<std::atomic<bool>> textfile_write_pending = std::make_shared<std::atomic<bool>>(false);
+  std::shared_ptr<std::atomic<bool>> textfile_failing = std::make_shared<std::atomic<bool>>(false);
   std::optional<DriftMeasurement> last_drift;
   int64_t last_monitor_job_ms = -1;
 };

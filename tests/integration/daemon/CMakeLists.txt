@@ -64,3 +64,15 @@ ptzcal_add_test(daemon_head_test
   LABELS slow
   TIMEOUT 1800)
 add_dependencies(daemon_head_test ptzcald)
+
+# The metrics command, ptzctl metrics and the [telemetry] textfile on the real daemon.
+ptzcal_add_test(daemon_metrics_integration_test
+  SRCS daemon_metrics_test.cpp
+  DEPS ptzcal_daemon_fixture
+  LABELS integration
+  TIMEOUT 120)
+add_dependencies(daemon_metrics_integration_test ptzcald ptzctl)
+find_program(PTZCAL_PROMTOOL promtool)
+if(PTZCAL_PROMTOOL)
+  target_compile_definitions(daemon_metrics_integration_test PRIVATE PTZCAL_PROMTOOL="${PTZCAL_PROMTOOL}")
+endif()

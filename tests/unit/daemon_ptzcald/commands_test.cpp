@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "daemon/ptzcald/commands.h"
+#include "tests/support/prometheus_text.h"
 #include "tests/unit/daemon_ptzcald/handler_harness.h"
 
 namespace ptzcal::daemon::testing {
@@ -37,7 +38,7 @@ TEST(CommandTable, EveryCommandIsFoundAndNamesAreUnique) {
       EXPECT_EQ(FindCommand(e.name), e.handler) << e.name;
     }
   for (const char* documented : {"status", "position", "move", "stop", "recalibrate", "cancel", "calibration",
-                                 "export", "subscribe", "reload", "log-level"})
+                                 "export", "subscribe", "reload", "log-level", "metrics"})
     EXPECT_TRUE(names.count(documented)) << documented;
   EXPECT_EQ(FindCommand("fly"), nullptr);
 }
@@ -271,6 +272,28 @@ TEST_F(HandlerTest, CancelWithoutAJobAndBadLogLevelsAreRefused) {
   EXPECT_EQ(Ask(R"({"command": "log-level", "level": "loud"})")["code"], "bad-argument");
   EXPECT_EQ(Ask(R"({"command": "log-level", "level": "info", "category": "NoSuchCategory"})")["code"], "not-found");
   EXPECT_EQ(Ask(R"({"command": "reload"})")["reloaded"], false);
+}
+
+// The metrics of a calibrated daemon: the committed focal lengths per raw zoom, their stddev,
+// and the calibration's age, read back through the format's own reader.
+TEST_F(HandlerTest, MetricsReportTheCommittedCalibration) {
+  Build();
+  ASSERT_TRUE(state_->store.Commit(Record({Setting(0.2, 1000.0, 600.0), Setting(0.6, 3000.0, 1350.0)})));
+  json r = Ask(R"({"id": 9, "command": "metrics"})");
+  ASSERT_EQ(r["class"], "REPLY") << r.dump();
+  EXPECT_EQ(r["id"], 9);
+  EXPECT_EQ(r["format"], "prometheus-text");
+  auto e = ptzcal::testing::ParsePrometheusText(r["content"].get<std::string>());
+  ASSERT_TRUE(e) << e.error();
+  ASSERT_NE(e->Find("ptzcal_focal_px", {{"zoom_raw", "1000"}}), nullptr);
+  EXPECT_EQ(e->Find("ptzcal_focal_px", {{"zoom_raw", "1000"}})->value, 600.0);
+  EXPECT_EQ(e->Find("ptzcal_focal_px", {{"zoom_raw", "3000"}})->value, 1350.0);
+  EXPECT_EQ(e->Find("ptzcal_focal_stddev_px", {{"zoom_raw", "3000"}})->value, 0.5);
+  const auto* age = e->Find("ptzcal_calibration_age_seconds");
+  ASSERT_NE(age, nullptr);
+  // Committed a moment ago (the timestamp has one-second resolution).
+  EXPECT_GE(age->value, 0.0);
+  EXPECT_LE(age->value, 5.0);
 }
 
 }  // namespace
