@@ -67,7 +67,7 @@ TEST(DaemonMetrics, TheCommandAndPtzctlServeTheExposition) {
   ASSERT_TRUE(d.Start()) << d.log();
   JsonClient c;
   ASSERT_TRUE(c.Connect(d.socket_path()));
-  EXPECT_EQ(c.greeting().value("proto_minor", -1), 1);
+  EXPECT_EQ(c.greeting().value("proto_minor", -1), 2);
   // Two protocol errors the metrics must count: a bad argument and an unknown command.
   auto bad = c.Call({{"command", "move"}, {"pan_deg", "left"}});
   ASSERT_TRUE(bad);
