@@ -1,4 +1,4 @@
-// Issue 4 item 7: the 9-frame 640x480 pan-tilt set end to end (detect, match, homography, solve;
+// The 9-frame 640x480 pan-tilt set end to end (detect, match, homography, solve;
 // wall and process CPU time), its accuracy against ground truth, and OpenCV's stitching
 // estimators (cv::detail::HomographyBasedEstimator, then BundleAdjusterRay) on the same matches,
 // side by side. Prints a table; medians over --reps runs (default 5).

@@ -1,4 +1,4 @@
-// The matches file: the input of `ptzcal selfcal` (issue 2's schema, docs/matches-format.md).
+// The matches file: the input of `ptzcal selfcal` (schema: docs/matches-format.md).
 // One file holds several independent self-calibration problems, each a set of frames of one
 // rotating camera and point correspondences between pairs of them, in pixels with the origin at
 // the top-left and the image centre at (width/2, height/2) (calib/core/camera_model.h). The

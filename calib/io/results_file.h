@@ -1,4 +1,4 @@
-// The result file written by `ptzcal selfcal` (issue 2's output schema plus issue 3's
+// The result file written by `ptzcal selfcal` (docs/output-formats.md: the closed-form schema plus the refinement's
 // "schema_version", "stddev" and "termination"; docs/output-formats.md is the field-by-field
 // specification). Also the shape of the hidden truth written by `ptzcal synth`. Every angle is in
 // the calib/core/rotation.h convention. No paper section: this is the report of the Kim-Hong /

@@ -1,4 +1,4 @@
-// The nonlinear methods of `ptzcal selfcal` (issue 3 item 6): the closed-form result `start` is
+// The nonlinear methods of `ptzcal selfcal`: the closed-form result `start` is
 // handed to the rotating-camera bundle (calib/bundle/rotating_bundle.h) as its initial value. The
 // pair rows of the matches file become bundle observations; rows that share a pixel in a frame
 // are one scene point (the file's "pairs may share points").

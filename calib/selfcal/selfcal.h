@@ -9,7 +9,7 @@
 //   rotating-linear        Hartley Section 6 eq 4, constant K from >= 2 homographies
 //   two-view-zero-skew     Hartley Section 11 eq 8, exactly two frames
 //   two-view-square-pixels Hartley Section 11, the quadratic, exactly two frames
-// and, when the refinement libraries are built, the nonlinear methods of issue 3:
+// and, when the refinement libraries are built, the nonlinear methods:
 //   pan-tilt-refined       Kim-Hong Section 3 (LM on the matches, shared f0)
 //   rotating-bundle        Hartley Section 8 generalised (calib/bundle/rotating_bundle.h)
 // The solvers themselves live in calib/geometry, calib/pantilt and calib/bundle; this module only

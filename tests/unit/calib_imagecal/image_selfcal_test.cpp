@@ -1,4 +1,4 @@
-// Issue 4 acceptance: zoom sequence, near-degenerate motion, textureless and non-overlapping
+// Image self-calibration targets: zoom sequence, near-degenerate motion, textureless and non-overlapping
 // frames.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// Issue 4 acceptance: 10 random 640x480 sets of 9 frames, with and without moving objects.
+// Image self-calibration targets: 10 random 640x480 sets of 9 frames, with and without moving objects.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// The mosaic: geometry round trips, errors, and issue 4's registration target (0.5 px RMS) on a
+// The mosaic: geometry round trips, errors, and the registration target (0.5 px RMS) on a
 // synthetic set calibrated end to end from its images.
 #include <gtest/gtest.h>
 
