@@ -1,7 +1,8 @@
 // Monte Carlo of the head terms on synthetic matches: over N jobs (default 100) of the head-errors
 // set-up (a 6x lens, 700 to 4200 px, k1 -0.08, zoom settings 0, 0.5 and 1; a head reporting
 // 1.004 x true pan and 0.997 x true tilt + 0.7 deg, collimation 0.3, trunnion 0.2, camera roll 0.5
-// deg; encoders quantised to 0.01 deg; 0.3 px noise on every matched coordinate), the mean and
+// deg; true encoder readings jittered by up to 0.05 deg about the plan and reported quantised to
+// 0.01 deg; 0.3 px noise on every matched coordinate), the mean and
 // sd of (truth - estimate) / reported sd per term. A well calibrated estimator gives mean 0, sd 1;
 // the target is mean within +-0.25 and sd in 0.75 .. 1.33.
 //
@@ -62,6 +63,8 @@ int main(int argc, char** argv) {
   eo.head.tilt_sigma_deg = o.step_deg / std::sqrt(12.0);
 
   std::vector<std::vector<double>> z(kNumHeadTerms);
+  std::printf("run");
+  std::fflush(stdout);
   std::vector<double> sd_sum(kNumHeadTerms, 0.0);
   int failed = 0, nulls = 0;
   const auto t0 = std::chrono::steady_clock::now();
@@ -86,6 +89,8 @@ int main(int argc, char** argv) {
       ++failed;
       continue;
     }
+    std::printf(" %d", run + 1);
+    std::fflush(stdout);
     for (int i = 0; i < kNumHeadTerms; ++i) {
       if (!r->uncertainty[i].stddev) {
         ++nulls;
@@ -97,7 +102,7 @@ int main(int argc, char** argv) {
     }
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("Head terms, %d runs, %.2f px noise, 0.01 deg encoder steps (%d failed, %d null terms, %.1f s)\n",
+  std::printf("\n\nHead terms, %d runs, %.2f px noise, 0.01 deg encoder steps (%d failed, %d null terms, %.1f s)\n",
               runs, sigma_px, failed, nulls, seconds);
   std::printf("normalised error (truth - estimate) / reported sd; target mean in [-0.25, 0.25], sd in [0.75, 1.33]\n\n");
   std::printf("| term | truth | mean reported sd | mean | sd | within target |\n|---|---|---|---|---|---|\n");

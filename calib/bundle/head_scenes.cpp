@@ -17,6 +17,7 @@ Result<HeadScene> MakeHeadScene(const HeadSceneOptions& o) {
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> uw(0.0, o.image_size.width), uh(0.0, o.image_size.height);
   std::normal_distribution<double> noise(0.0, 1.0);
+  std::uniform_real_distribution<double> jitter(-o.reading_jitter_deg, o.reading_jitter_deg);
 
   std::vector<Eigen::Matrix3d> orientation;
   for (size_t g = 0; g < o.settings.size(); ++g) {
@@ -26,7 +27,7 @@ Result<HeadScene> MakeHeadScene(const HeadSceneOptions& o) {
     scene.intrinsics.push_back(s.lens.intrinsics);
     for (double tilt : s.tilts_deg) {
       for (double pan : s.pans_deg) {
-        const Eigen::Vector2d reading(s.centre_pan_deg + pan, s.centre_tilt_deg + tilt);
+        const Eigen::Vector2d reading(s.centre_pan_deg + pan + jitter(rng), s.centre_tilt_deg + tilt + jitter(rng));
         BundleFrame f;
         f.id = "z";
         f.id.append(std::to_string(g)).append("_").append(std::to_string(p.frames.size()));

@@ -28,6 +28,9 @@ struct HeadSceneOptions {
   int points_per_view = 60;                // pixels drawn per view and back-projected
   double pixel_sigma = 0.3;                // noise on every observed coordinate
   double step_deg = 0.01;                  // encoder quantisation (0: exact readings)
+  // Each frame's true reading is its grid pose plus U(-jitter, jitter) on each axis, so that the
+  // quantisation errors of frames sharing a grid angle (and of repeated runs) are independent.
+  double reading_jitter_deg = 0.05;
   uint64_t seed = 1;
 };
 

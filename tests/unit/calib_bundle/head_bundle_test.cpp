@@ -49,6 +49,7 @@ HeadSceneOptions SixTimes(double sigma_px, double step_deg, uint64_t seed) {
                 Setting(4200.0, 331.0, 232.0, -0.08)};
   o.pixel_sigma = sigma_px;
   o.step_deg = step_deg;
+  o.points_per_view = 30;
   o.seed = seed;
   return o;
 }
@@ -135,6 +136,7 @@ TEST(HeadBundle, TrunnionAndRollAreOneRollWhenNothingTilts) {
   o.settings.resize(1);
   o.settings[0].tilts_deg = {0.0};
   o.settings[0].centre_tilt_deg = 0.0;
+  o.reading_jitter_deg = 0.0;
   o.head.tilt_offset_deg = 0.0;
   auto scene = MakeHeadScene(o);
   ASSERT_TRUE(scene) << scene.error().ToString();
