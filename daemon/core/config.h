@@ -104,7 +104,7 @@ struct MockSection {
   double zoom_raw_max = 16384.0;
   double noise_sigma = 1.0;  // grey levels
   unsigned seed = 1;
-  int panorama_width = 4096;  // the scene texture's width (its height is half)
+  int panorama_width = 4096;  // texel density of procedural movers (docs/config.md)
 };
 
 struct Config {

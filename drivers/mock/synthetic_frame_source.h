@@ -57,7 +57,7 @@ struct SyntheticCamera {
   double camera_roll_deg = 0.0;
   double noise_sigma = 1.0;  // grey levels
   uint64_t scene_seed = 1;
-  int panorama_width = 4096;  // procedural scene texture, panorama_width x panorama_width / 2
+  int panorama_width = 4096;  // texel density of procedural movers (the sky has detail at any focal)
   int supersample = 2;
   int frame_interval_ms = 33;  // Grab() paces frames like a 30 fps camera (on the given clock)
 

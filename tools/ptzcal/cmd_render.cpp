@@ -46,7 +46,7 @@ Frame 0 is the reference (pan = tilt = roll = 0 unless --angles says otherwise).
   --supersample S         sample points per pixel along each axis, 1..8 (default 2)
   --seed N                scene, angle and noise seed (default 1)
   --panorama FILE         an equirectangular image to use as the scene (default: procedural)
-  --panorama-width W      width of the procedural panorama, multiple of 64 (default 4096)
+  --panorama-width W      texel density of procedural movers, multiple of 64 (default 4096)
   --movers N              N moving textured discs (radius 4 deg) near the reference view,
                           moving 0.5 deg per frame in random directions (default 0)
   --planes N              N textured 1 m x 1 m planes at 2..5 m in front of the reference view
