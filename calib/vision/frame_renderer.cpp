@@ -156,10 +156,10 @@ bool IsOrthonormal(const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
 }
 
 // The procedural sky at one sample point. Its texels are made on demand, so the level is chosen
-// from the pixel's footprint rather than the sample's, with texels of 0.7 to 1.4 pixels on the
-// finer of the two levels blended: about one texel per pixel, not four per pixel as for
-// supersample 2, keeps the cost of a new view low, while the s x s samples of a pixel still
-// spread over it.
+// from the pixel's footprint rather than the sample's, with texels of 0.7 to 1.4 pixels on the finer
+// of the two levels blended: about one texel per pixel, not four per pixel as for supersample 2,
+// keeps a new view cheap (a mock frame is rendered while the daemon waits for it), while the
+// s x s samples of a pixel still spread over it.
 float SampleSky(ProceduralSky::Sampler& sampler, double x, double y, double sample_footprint, int supersample) {
   return sampler.Sample(x, y, sample_footprint * supersample * std::numbers::sqrt2);
 }

@@ -10,12 +10,13 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr int kNumOctaves = 15;
 constexpr double kCoarsestCellRad = 0.6;   // octave 0's lattice cell, about 34 deg
-constexpr double kShapeContrast = 55.0;    // a shape adds U(-55, 55) grey levels
-constexpr double kNoiseAmplitude = 9.0;    // value noise per octave, grey levels (peak)
-// An octave is drawn in full from 4 texels per cell, faded out to nothing at 2 (where its shapes,
-// 0.15 .. 0.45 cells in radius, approach the texel and its noise the Nyquist limit).
-constexpr double kFullTexelsPerCell = 4.0;
-constexpr double kNoTexelsPerCell = 2.0;
+constexpr int kShapesPerCell = 2;          // each wholly inside the cell; they may overlap
+constexpr double kShapeContrast = 70.0;    // a shape adds U(-70, 70) grey levels
+constexpr double kNoiseAmplitude = 12.0;   // value noise per octave, grey levels (peak)
+// An octave is drawn in full from 5 texels per cell, faded out to nothing at 2.5 (where its
+// shapes, 0.08 .. 0.45 cells across, approach the texel and its noise the Nyquist limit).
+constexpr double kFullTexelsPerCell = 5.0;
+constexpr double kNoTexelsPerCell = 2.5;
 
 uint64_t Mix64(uint64_t z) {
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
@@ -36,7 +37,7 @@ double SmoothStep(double t) { return t * t * (3.0 - 2.0 * t); }
 // The shape of one lattice cell, from the cell's hash: a ball or a box turned about one lattice
 // axis, wholly inside the cell (so no neighbour needs looking at), and the grey it adds. Also the
 // cell's eight value-noise corners. Made once per cell and reused while the texels stay in it.
-struct CellShape {
+struct Shape {
   bool ball = true;
   double cx = 0, cy = 0, cz = 0;  // centre, cell units from the cell's corner
   double r = 0;                   // ball radius
@@ -44,11 +45,14 @@ struct CellShape {
   int axis = 0;
   double c = 1, s = 0;            // box rotation about `axis`
   double contrast = 0;            // grey levels added inside
+};
+
+struct CellShape {
+  Shape shape[kShapesPerCell];
   double corner[8] = {};          // value noise at the cell's corners, in [0, 1)
 };
 
-void MakeCellShape(uint64_t key, int64_t ix, int64_t iy, int64_t iz, CellShape* cs) {
-  const uint64_t h = HashCell(key, ix, iy, iz);
+void MakeShape(uint64_t h, Shape* cs) {
   const uint64_t h1 = Mix64(h + 1), h2 = Mix64(h + 2), h3 = Mix64(h + 3), h4 = Mix64(h + 4);
   cs->contrast = kShapeContrast * (2.0 * Unit(Mix64(h + 9)) - 1.0);
   cs->ball = (h & 1) == 0;
@@ -71,12 +75,17 @@ void MakeCellShape(uint64_t key, int64_t ix, int64_t iy, int64_t iz, CellShape* 
     cs->s = std::sin(a);
     cs->axis = static_cast<int>(Mix64(h + 8) % 3);
   }
+}
+
+void MakeCellShape(uint64_t key, int64_t ix, int64_t iy, int64_t iz, CellShape* cs) {
+  const uint64_t h = HashCell(key, ix, iy, iz);
+  for (int i = 0; i < kShapesPerCell; ++i) MakeShape(Mix64(h + 100 * static_cast<uint64_t>(i)), &cs->shape[i]);
   for (int c = 0; c < 8; ++c)
     cs->corner[c] = Unit(HashCell(key ^ 0xA5A5A5A5ULL, ix + (c & 1), iy + ((c >> 1) & 1), iz + (c >> 2)));
 }
 
 // Signed distance (cell units) from p (relative to the cell's corner) to the cell's shape.
-double ShapeDistance(const CellShape& cs, double px, double py, double pz) {
+double ShapeDistance(const Shape& cs, double px, double py, double pz) {
   double x = px - cs.cx, y = py - cs.cy, z = pz - cs.cz;
   if (cs.ball) return std::sqrt(x * x + y * y + z * z) - cs.r;
   switch (cs.axis) {
@@ -145,14 +154,16 @@ class ProceduralSky::Evaluator {
       const CellShape& cs = m.shape;
       const double ux = px - fx, uy = py - fy, uz = pz - fz;
       // The shape, its edge smoothed over one texel (a box filter of the texel's width).
-      const double alpha = std::clamp(0.5 - ShapeDistance(cs, ux, uy, uz) * texels_per_cell, 0.0, 1.0);
+      double shapes = 0.0;
+      for (const Shape& sh : cs.shape)
+        shapes += sh.contrast * std::clamp(0.5 - ShapeDistance(sh, ux, uy, uz) * texels_per_cell, 0.0, 1.0);
       // Value noise from the cell's corners.
       const double sx = SmoothStep(ux), sy = SmoothStep(uy), sz = SmoothStep(uz);
       const double* c = cs.corner;
       const double x00 = c[0] + sx * (c[1] - c[0]), x10 = c[2] + sx * (c[3] - c[2]);
       const double x01 = c[4] + sx * (c[5] - c[4]), x11 = c[6] + sx * (c[7] - c[6]);
       const double y0 = x00 + sy * (x10 - x00), y1 = x01 + sy * (x11 - x01);
-      v += weight * (alpha * cs.contrast + kNoiseAmplitude * (2.0 * (y0 + sz * (y1 - y0)) - 1.0));
+      v += weight * (shapes + kNoiseAmplitude * (2.0 * (y0 + sz * (y1 - y0)) - 1.0));
     }
     return static_cast<float>(std::clamp(v, 0.0, 255.0));
   }

@@ -4,15 +4,14 @@
 //
 // Content: a function of the direction d (a unit vector) alone, scale by scale ("octaves", each
 // half the size of the one before, from about 34 deg down to about 0.1 arc second):
-//   - a "dead leaves" layer per octave: each cell of a 3D lattice of that size (shifted and
-//     rotated per octave so the lattices do not line up) holds one ball or box of random grey,
-//     wholly inside the cell; its intersection with the unit sphere is a disc or a curved
-//     rectangle. Finer octaves paint over coarser ones, so every region gets detail at every
-//     scale and the grey level stays bounded (no normalisation that would depend on the zoom);
+//   - shapes per octave: each cell of a 3D lattice of that size (shifted and rotated per octave
+//     so the lattices do not line up) holds two balls or boxes, wholly inside the cell, each adding
+//     a random signed contrast; their intersections with the unit sphere are discs or curved
+//     rectangles. Contrasts add over octaves (mean zero), so every region gets detail at every
+//     scale with no normalisation that would depend on the zoom; the grey is clamped to [0, 255];
 //   - band-limited value noise per octave, so that no region is flat.
-// Each octave covers about 17% of the sphere, so the view at any focal length shows statistically
-// the same picture: the finer octaves than the pixel average out, the coarser ones are a smooth
-// background. An octave is drawn exactly where it is well above the sample spacing, replaced by its
+// The octaves are alike up to scale, so the view at any focal length shows statistically the same
+// picture: the octaves finer than the pixel average out, the coarser ones are a smooth background. An octave is drawn exactly where it is well above the sample spacing, replaced by its
 // expected mean where it is well below, and blended in between (no aliasing, a stable mean
 // brightness across zoom).
 //

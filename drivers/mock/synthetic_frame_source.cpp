@@ -1,5 +1,7 @@
 #include "drivers/mock/synthetic_frame_source.h"
 
+#include <opencv2/core.hpp>
+
 #include <cmath>
 
 #include "calib/core/rotation.h"
@@ -129,14 +131,29 @@ Result<Frame> SyntheticFrameSource::Grab(int timeout_ms) {
   else  // any rotation with |tilt| < 90 deg is some R_y R_x R_z: the renderer's parameterisation
     spec.angles = calib::PanTiltRollFromOrientation(camera_.BaseFromCam(pose.pan_deg, pose.tilt_deg));
   spec.supersample = camera_.supersample;
-  spec.noise_sigma = camera_.noise_sigma;
-  spec.noise_seed = camera_.scene_seed * 7919 + 1;
-  auto r = renderer_->Render(spec);
-  if (!r) return MakeError(Errc::kDeviceError, "render: " + r.error().ToString());
+  // A head at rest sees the same picture frame after frame: the noise-free radiance of the last
+  // pose is kept, and only the sensor noise is drawn anew (a settling wait grabs many such frames).
+  const bool same_view = last_radiance_pose_ && last_radiance_pose_->pan_deg == pose.pan_deg &&
+                         last_radiance_pose_->tilt_deg == pose.tilt_deg && last_radiance_pose_->zoom == pose.zoom;
+  if (!same_view) {
+    spec.noise_sigma = 0.0;
+    spec.keep_radiance = true;
+    auto r = renderer_->Render(spec);
+    if (!r) return MakeError(Errc::kDeviceError, "render: " + r.error().ToString());
+    last_radiance_ = std::move(r->radiance);
+    last_radiance_pose_ = pose;
+  }
+  cv::Mat noisy = last_radiance_.clone();
+  if (camera_.noise_sigma > 0.0) {
+    cv::RNG rng(camera_.scene_seed * 7919 + 1 + 0x9E3779B97F4A7C15ULL * (sequence_ + 1));
+    cv::Mat noise(noisy.size(), CV_32F);
+    rng.fill(noise, cv::RNG::NORMAL, 0.0, camera_.noise_sigma);
+    noisy += noise;
+  }
   Frame f;
   f.sequence = sequence_++;
   f.timestamp_ns = clock_->NowNs();
-  f.grey = std::move(r->grey);
+  noisy.convertTo(f.grey, CV_8U);  // rounds to nearest and saturates
   last_frame_ns_ = f.timestamp_ns;
   last_pose_ = pose;
   ++stats_.frames;

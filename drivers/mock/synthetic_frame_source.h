@@ -16,6 +16,8 @@
 #include <utility>
 #include <vector>
 
+#include <opencv2/core/mat.hpp>
+
 #include "calib/core/camera_model.h"
 #include "calib/core/distortion.h"
 #include "drivers/common/clock.h"
@@ -102,6 +104,8 @@ class SyntheticFrameSource final : public FrameSource {
   uint64_t sequence_ = 0;
   int64_t last_frame_ns_ = 0;
   std::optional<MockPose> last_pose_;
+  cv::Mat last_radiance_;                      // noise-free frame of last_radiance_pose_
+  std::optional<MockPose> last_radiance_pose_;
   FrameSourceStats stats_;
 };
 

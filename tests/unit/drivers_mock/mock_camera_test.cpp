@@ -153,3 +153,39 @@ TEST_F(MockCameraFrames, RenderThroughTheZoomLensAndTheMounting) {
 
 }  // namespace
 }  // namespace ptzcal::drivers
+
+namespace ptzcal::drivers {
+namespace {
+
+// At rest the picture is the same and only the sensor noise is new: two grabs differ by noise of
+// the configured sigma (their difference has sd sigma * sqrt(2)), and a move changes the picture.
+TEST(MockCameraAtRest, GrabsTheSamePictureWithFreshNoise) {
+  SyntheticCamera c;
+  c.image_size = {160, 120};
+  c.noise_sigma = 2.0;
+  c.frame_interval_ms = 1;
+  FakeClock clock;
+  MockPose pose{3.0, 1.0, 0.2};
+  SyntheticFrameSource source(c, [&pose] { return pose; }, &clock);
+  ASSERT_TRUE(source.Open());
+  ASSERT_TRUE(source.Start());
+  auto a = source.Grab(1000);
+  auto b = source.Grab(1000);
+  ASSERT_TRUE(a && b);
+  cv::Mat fa, fb, d;
+  a->grey.convertTo(fa, CV_32F);
+  b->grey.convertTo(fb, CV_32F);
+  cv::Scalar mean, sd;
+  cv::meanStdDev(fa - fb, mean, sd);
+  EXPECT_NEAR(mean[0], 0.0, 0.1);
+  EXPECT_NEAR(sd[0], 2.0 * std::sqrt(2.0), 0.25);  // 19200 pixels; rounding adds 1/6 to the variance
+  pose.pan_deg = 4.0;
+  auto moved = source.Grab(1000);
+  ASSERT_TRUE(moved);
+  moved->grey.convertTo(d, CV_32F);
+  cv::meanStdDev(d - fb, mean, sd);
+  EXPECT_GT(sd[0], 10.0);
+}
+
+}  // namespace
+}  // namespace ptzcal::drivers
