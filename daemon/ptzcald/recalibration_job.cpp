@@ -9,7 +9,9 @@
 
 #include "calib/core/rotation.h"
 #include "daemon/core/log.h"
+#include "daemon/ptzcald/errors.h"
 #include "daemon/ptzcald/head_motion.h"
+#include "daemon/ptzcald/job_head.h"
 #include "daemon/ptzcald/zoom_bootstrap.h"
 
 namespace ptzcal::daemon {
@@ -20,15 +22,24 @@ PTZCAL_LOG_CATEGORY(kLog, "Recalibration");
 constexpr int kDeviceCallTimeoutMs = 5000;  // a single driver interaction, bounded by the driver too
 
 template <typename T>
-std::expected<T, std::string> Await(std::future<T> f, int timeout_ms) {
+Result<T> Await(std::future<T> f, int timeout_ms) {
   if (f.wait_for(std::chrono::milliseconds(timeout_ms)) != std::future_status::ready)
-    return std::unexpected("device did not answer within " + std::to_string(timeout_ms) + " ms");
+    return MakeError(Errc::kDevice, "device did not answer within " + std::to_string(timeout_ms) + " ms");
   try {
     return f.get();
   } catch (const std::future_error&) {
-    return std::unexpected(std::string("device thread stopped"));
+    return MakeError(Errc::kDevice, "device thread stopped");
   }
 }
+
+// An error with what the job was doing in front, its code kept.
+Error Prefixed(const std::string& doing, Error e) {
+  e.message = doing + e.message;
+  return e;
+}
+Error Prefixed(const std::string& doing, const drivers::Error& e) { return Prefixed(doing, FromDriver(e)); }
+
+const Error kCancelledError{Errc::kCancelled, "cancelled"};
 
 std::string ZoomName(double zoom) {
   char buf[32];
@@ -116,17 +127,17 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     extra["total"] = total;
     emit(std::move(extra));
   };
-  auto fail = [&](std::string why) {
+  auto fail = [&](Error why) {
     record_timing();
     out.state = cancel ? JobOutcome::State::kCancelled : JobOutcome::State::kFailed;
-    out.error = cancel ? "cancelled" : std::move(why);
+    out.error = cancel ? kCancelledError : std::move(why);
     return out;
   };
 
   // Where the head is now: it goes back there however the job ends.
   auto start = Await(worker.Call([](Devices& d) { return d.ptz->Position(); }), kDeviceCallTimeoutMs);
   if (!start) return fail(start.error());
-  if (!*start) return fail("cannot read the head's position: " + start->error().ToString());
+  if (!*start) return fail(Prefixed("cannot read the head's position: ", start->error()));
   const drivers::PtzPosition home = **start;
   auto caps_or = Await(worker.Call([](Devices& d) { return d.ptz->Capabilities(); }), kDeviceCallTimeoutMs);
   if (!caps_or) return fail(caps_or.error());
@@ -140,34 +151,35 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
   }
   const ApproachOptions approach = ApproachOptionsFrom(plan, cfg.limits);
 
-  auto position = [&]() -> std::expected<drivers::PtzPosition, std::string> {
+  auto position = [&]() -> Result<drivers::PtzPosition> {
     auto p = Await(worker.Call([](Devices& d) { return d.ptz->Position(); }), kDeviceCallTimeoutMs);
     if (!p) return std::unexpected(p.error());
-    if (!*p) return std::unexpected("position: " + p->error().ToString());
+    if (!*p) return std::unexpected(Prefixed("position: ", p->error()));
     return **p;
   };
   // Polls for idle in short device tasks so that other clients' requests interleave.
-  auto wait_idle = [&](std::chrono::steady_clock::time_point deadline, bool honour_cancel) -> std::expected<void, std::string> {
+  auto wait_idle = [&](std::chrono::steady_clock::time_point deadline, bool honour_cancel) -> Result<void> {
     for (;;) {
-      if (honour_cancel && cancel) return std::unexpected(std::string("cancelled"));
+      if (honour_cancel && cancel) return std::unexpected(kCancelledError);
       auto w = Await(worker.Call([](Devices& d) { return d.ptz->WaitIdle(100); }), kDeviceCallTimeoutMs);
       if (!w) return std::unexpected(w.error());
       if (*w) return {};
-      if (w->error().code != drivers::Errc::kTimeout) return std::unexpected("while waiting for the head: " + w->error().ToString());
+      if (w->error().code != drivers::Errc::kTimeout)
+        return std::unexpected(Prefixed("while waiting for the head: ", w->error()));
       if (std::chrono::steady_clock::now() > deadline)
-        return std::unexpected("head did not settle within " + std::to_string(plan.settle_timeout_ms) + " ms");
+        return MakeError(Errc::kDevice, "head did not settle within " + std::to_string(plan.settle_timeout_ms) + " ms");
     }
   };
-  auto command = [&](const drivers::AbsoluteMove& m) -> std::expected<void, std::string> {
+  auto command = [&](const drivers::AbsoluteMove& m) -> Result<void> {
     auto r = Await(worker.Call([m](Devices& d) { return d.ptz->MoveAbsolute(m); }), kDeviceCallTimeoutMs);
     if (!r) return std::unexpected(r.error());
-    if (!*r) return std::unexpected("move refused: " + r->error().ToString());
+    if (!*r) return std::unexpected(Prefixed("move refused: ", r->error()));
     return {};
   };
   // Every move ends with an approach from below (head_motion.h), then waits for idle and for the
   // reported position to hold still for settle_interval_ms.
   auto move_and_settle = [&](const drivers::AbsoluteMove& m,
-                             bool honour_cancel = true) -> std::expected<drivers::PtzPosition, std::string> {
+                             bool honour_cancel = true) -> Result<drivers::PtzPosition> {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(plan.settle_timeout_ms);
     auto now = position();
     if (!now) return std::unexpected(now.error());
@@ -188,7 +200,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     SettleTracker settle(plan.settle_interval_ms, caps.pan_step_deg, caps.tilt_step_deg);
     const auto poll = std::chrono::milliseconds(std::clamp(plan.settle_interval_ms / 5, 10, 50));
     for (;;) {
-      if (honour_cancel && cancel) return std::unexpected(std::string("cancelled"));
+      if (honour_cancel && cancel) return std::unexpected(kCancelledError);
       auto p = position();
       if (!p) return std::unexpected(p.error());
       settle.Update(*p, static_cast<int64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -196,8 +208,9 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                                                  .count()));
       if (settle.Settled()) return *p;
       if (std::chrono::steady_clock::now() > deadline)
-        return std::unexpected("the reported position did not hold still for " + std::to_string(plan.settle_interval_ms) +
-                               " ms within " + std::to_string(plan.settle_timeout_ms) + " ms");
+        return MakeError(Errc::kDevice, "the reported position did not hold still for " +
+                                            std::to_string(plan.settle_interval_ms) + " ms within " +
+                                            std::to_string(plan.settle_timeout_ms) + " ms");
       std::this_thread::sleep_for(poll);
     }
   };
@@ -210,14 +223,15 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     m.tilt_deg = home.tilt_deg;
     if (caps.has_zoom) m.zoom_raw = home.zoom_raw;
     auto r = move_and_settle(m, /*honour_cancel=*/false);
-    if (!r) PTZCAL_LOG(kLog, kWarning) << "job " << request.id << ": could not return the head to where it was: " << r.error();
+    if (!r)
+      PTZCAL_LOG(kLog, kWarning) << "job " << request.id << ": could not return the head to where it was: " << r.error().message;
   };
-  auto abort = [&](std::string why) {
+  auto abort = [&](Error why) {
     return_home();
     return fail(std::move(why));
   };
 
-  auto grab = [&]() -> std::expected<drivers::Frame, std::string> {
+  auto grab = [&]() -> Result<drivers::Frame> {
     const auto t0 = SteadyClock::now();
     struct AddOnExit {
       double* sum;
@@ -233,14 +247,14 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                    }),
                    timeout * 2 + kDeviceCallTimeoutMs);
     if (!f) return std::unexpected(f.error());
-    if (!*f) return std::unexpected("grab: " + f->error().ToString());
+    if (!*f) return std::unexpected(Prefixed("grab: ", f->error()));
     return std::move(**f);
   };
-  auto features_of = [&](const cv::Mat& grey) -> std::expected<calib::vision::Features, std::string> {
+  auto features_of = [&](const cv::Mat& grey) -> Result<calib::vision::Features> {
     const auto t0 = SteadyClock::now();
     auto f = BootstrapFeatures(grey);
     measure_s += since(t0);
-    if (!f) return std::unexpected("features: " + f.error().ToString());
+    if (!f) return std::unexpected(Prefixed("features: ", FromCalib(f.error())));
     return std::move(*f);
   };
 
@@ -262,6 +276,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
   };
   std::optional<Chain> chain;
   std::optional<calib::HeadGeometry> job_head;
+  std::vector<JobSetting> job_settings;  // for the joint estimate of the head
 
   for (int zi = 0; zi < nz; ++zi) {
     const double zoom = zooms[zi];
@@ -292,11 +307,11 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       zm.tilt_deg = home.tilt_deg;
       if (caps.has_zoom) zm.zoom = zoom;
       auto at = move_and_settle(zm);
-      if (!at) return abort(where + ": " + at.error());
+      if (!at) return abort(Prefixed(where + ": ", at.error()));
       auto f = grab();
-      if (!f) return abort(where + ": " + f.error());
+      if (!f) return abort(Prefixed(where + ": ", f.error()));
       auto feats = features_of(f->grey);
-      if (!feats) return abort(where + ": " + feats.error());
+      if (!feats) return abort(Prefixed(where + ": ", feats.error()));
       ref_pose = *at;
       ref_frame = std::move(*f);
       ref_features = std::move(*feats);
@@ -311,15 +326,15 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       double target = zoom;
       int steps = 0;
       while (z_cur < zoom) {
-        if (cancel) return abort("cancelled");
+        if (cancel) return abort(kCancelledError);
         drivers::AbsoluteMove zm;
         zm.zoom = target;
         auto at = move_and_settle(zm);
-        if (!at) return abort(where + ": " + at.error());
+        if (!at) return abort(Prefixed(where + ": ", at.error()));
         auto f = grab();
-        if (!f) return abort(where + ": " + f.error());
+        if (!f) return abort(Prefixed(where + ": ", f.error()));
         auto feats = features_of(f->grey);
-        if (!feats) return abort(where + ": " + feats.error());
+        if (!feats) return abort(Prefixed(where + ": ", feats.error()));
         const calib::ImageSize size{f->grey.cols, f->grey.rows};
         const auto t_measure = SteadyClock::now();
         const ZoomStepMeasurement m = MeasureZoomStep(cur_features, *feats, size, cur_k, cur_d);
@@ -329,8 +344,9 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                          {"reason", m.reason}}));
         if (!m.registered) {
           if (target - z_cur <= kMinZoomStep)
-            return abort(where + ": the zoom step from " + ZoomName(z_cur) + " to " + ZoomName(target) +
-                         " could not be registered even at the smallest step: " + m.reason);
+            return abort({Errc::kDegenerateMotion, where + ": the zoom step from " + ZoomName(z_cur) + " to " +
+                                                       ZoomName(target) +
+                                                       " could not be registered even at the smallest step: " + m.reason});
           target = 0.5 * (z_cur + target);
           continue;
         }
@@ -356,7 +372,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       std::optional<double> focal_px, closed_form_px;
       double weight = 0.0;
     };
-    auto probe_axis = [&](bool pan_axis, double first_deg) -> std::expected<AxisProbe, std::string> {
+    auto probe_axis = [&](bool pan_axis, double first_deg) -> Result<AxisProbe> {
       const drivers::AxisRange lim = pan_axis ? approach.pan_limits_deg : approach.tilt_limits_deg;
       const double base = pan_axis ? ref_pose.pan_deg : ref_pose.tilt_deg;
       // Room on each side; the approach from below needs approach_deg under the lower pose.
@@ -366,7 +382,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       AxisProbe best;
       std::string last_reason = "no probe fitted inside the limits";
       for (int k = 0; k < kMaxProbes; ++k) {
-        if (cancel) return std::unexpected(std::string("cancelled"));
+        if (cancel) return std::unexpected(kCancelledError);
         const double sign = up_room >= delta || up_room >= down_room ? 1.0 : -1.0;
         const double room = sign > 0 ? up_room : down_room;
         const double d = std::min(delta, room);
@@ -397,7 +413,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
             delta *= 0.5;
             continue;
           }
-          return std::unexpected(last_reason);
+          return MakeError(Errc::kDegenerateMotion, last_reason);
         }
         if (pm.focal_px) {
           best.focal_px = pm.focal_px;
@@ -408,19 +424,20 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         const double grow = pm.motion_fraction > 0 ? kAimFraction / pm.motion_fraction : 10.0;
         delta = d * std::clamp(grow, 1.5, 10.0);
       }
-      if (!best.focal_px) return std::unexpected(last_reason);
+      if (!best.focal_px) return MakeError(Errc::kDegenerateMotion, last_reason);
       return best;
     };
     auto pan_probe = probe_axis(true, kFirstProbeDeg);
-    if (!pan_probe && pan_probe.error() == "cancelled") return abort("cancelled");
+    if (!pan_probe && pan_probe.error().code == Errc::kCancelled) return abort(kCancelledError);
     // The tilt probe starts from what the pan probe measured.
     double tilt_first = kFirstProbeDeg;
     if (pan_probe && pan_probe->focal_px)
       tilt_first = std::max(kFirstProbeDeg, calib::RadToDeg(std::atan(kAimFraction * input.image_size.height / *pan_probe->focal_px)));
     auto tilt_probe = probe_axis(false, tilt_first);
-    if (!tilt_probe && tilt_probe.error() == "cancelled") return abort("cancelled");
+    if (!tilt_probe && tilt_probe.error().code == Errc::kCancelled) return abort(kCancelledError);
     if (!pan_probe && !tilt_probe)
-      return abort(where + ": the focal length could not be measured: " + pan_probe.error() + "; " + tilt_probe.error());
+      return abort({pan_probe.error().code, where + ": the focal length could not be measured: " + pan_probe.error().message +
+                                                "; " + tilt_probe.error().message});
     double wsum = 0, fsum = 0;
     for (const auto* p : {&pan_probe, &tilt_probe})
       if (*p && (*p)->focal_px) {
@@ -433,46 +450,58 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                             << (chain_focal ? ", zoom chain " + std::to_string(*chain_focal) + " px" : std::string());
     progress("bootstrap", zi + 1, nz, tagged({{"focal_px", focal}, {"principal_point", {principal_point.x(), principal_point.y()}}}));
     if (chain_focal && std::abs(focal / *chain_focal - 1.0) > 0.25)
-      return abort(where + ": the probed focal length (" + std::to_string(focal) + " px) and the zoom chain's (" +
-                   std::to_string(*chain_focal) + " px) disagree by more than 25%");
+      return abort({Errc::kRejected, where + ": the probed focal length (" + std::to_string(focal) +
+                                         " px) and the zoom chain's (" + std::to_string(*chain_focal) +
+                                         " px) disagree by more than 25%"});
 
     // 3. The ring, planned from the focal just measured.
     const auto poses = PlanPoses(home.pan_deg, home.tilt_deg, focal, input.image_size, plan, cfg.limits);
     const int total = static_cast<int>(poses.size());
     for (int i = 0; i < total; ++i) {
-      if (cancel) return abort("cancelled");
+      if (cancel) return abort(kCancelledError);
       progress("capture", i + 1, total, tag);
       drivers::AbsoluteMove m;
       m.pan_deg = poses[i].pan_deg;
       m.tilt_deg = poses[i].tilt_deg;
       auto at = move_and_settle(m);
-      if (!at) return abort(where + ": " + at.error());
+      if (!at) return abort(Prefixed(where + ": ", at.error()));
       auto frame = grab();
-      if (!frame) return abort(where + ": " + frame.error());
+      if (!frame) return abort(Prefixed(where + ": ", frame.error()));
       input.frames.push_back({frame->grey, at->pan_deg, at->tilt_deg, at->zoom, at->zoom_raw});
     }
+    input.tracks_out = std::make_shared<std::vector<calib::BundleObservation>>();
     const auto t_solve = SteadyClock::now();
     auto solved = solve(input, plan, cancel, [&](const std::string& stage, int step, int total_steps) {
       progress(stage, step, total_steps, tag);
     });
     solve_s += since(t_solve);
-    if (!solved) return abort(where + ": " + solved.error());
+    if (!solved) return abort(Prefixed(where + ": ", solved.error()));
     // Validation before anything is committed.
     ZoomCalibration z = *solved;
     z.zoom = zoom;
     z.zoom_raw = zoom_raw;
     if (!(z.rms_px <= plan.max_rms_px))
-      return abort(where + ": residual " + std::to_string(z.rms_px) + " px exceeds max_rms_px " + std::to_string(plan.max_rms_px));
+      return abort({Errc::kRejected, where + ": residual " + std::to_string(z.rms_px) + " px exceeds max_rms_px " +
+                                         std::to_string(plan.max_rms_px)});
     if (!(z.stddev.fx < 0.05 * z.intrinsics.fx))
-      return abort(where + ": focal length poorly determined (stddev " + std::to_string(z.stddev.fx) + " px)");
+      return abort({Errc::kPoorlyDetermined,
+                    where + ": focal length poorly determined (stddev " + std::to_string(z.stddev.fx) + " px)"});
     if (input.previous) {
       const double change = std::abs(z.intrinsics.fx / input.previous->intrinsics.fx - 1.0);
       if (change > plan.max_focal_change)
-        return abort(where + ": focal changed by " + std::to_string(100 * change) +
-                     "% from the previous calibration (max_focal_change " + std::to_string(100 * plan.max_focal_change) + "%)");
+        return abort({Errc::kRejected, where + ": focal changed by " + std::to_string(100 * change) +
+                                           "% from the previous calibration (max_focal_change " +
+                                           std::to_string(100 * plan.max_focal_change) + "%)"});
     }
     out.zooms.push_back(z);
     out.image_size = input.image_size;
+    {
+      JobSetting js;
+      js.calibration = z;
+      for (const CalibrationFrame& f : input.frames) js.reported.emplace_back(f.pan_deg, f.tilt_deg);
+      js.tracks = std::move(*input.tracks_out);
+      job_settings.push_back(std::move(js));
+    }
     if (!job_head) {
       // The widest setting of the job pins the encoder; narrower ones use it.
       job_head = calib::HeadGeometry{};
@@ -484,18 +513,48 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     // so the head points where it did when that frame was grabbed).
     if (zi + 1 < nz) {
       auto feats = features_of(input.frames.front().grey);
-      if (!feats) return abort(where + ": " + feats.error());
+      if (!feats) return abort(Prefixed(where + ": ", feats.error()));
       drivers::AbsoluteMove m;
       m.pan_deg = poses.front().pan_deg;
       m.tilt_deg = poses.front().tilt_deg;
       auto at = move_and_settle(m);
-      if (!at) return abort(where + ": " + at.error());
+      if (!at) return abort(Prefixed(where + ": ", at.error()));
       chain = Chain{std::move(*feats), *at, z.intrinsics, z.distortion, zoom};
     }
   }
   progress("return", 1, 1);
   return_home();
-  if (cancel) return fail("cancelled");
+  if (cancel) return fail(kCancelledError);
+
+  // The head's own geometry, jointly over every setting of the job (docs/head.md); the settings'
+  // lenses are then the ones solved with the head in the model. A head that cannot be estimated
+  // leaves the record without one, and the JOB event says why.
+  {
+    progress("head", 1, 1);
+    const double quantisation = 1.0 / std::sqrt(12.0);  // a reading rounded to its step
+    const double pan_sigma = cfg.recalibration.prior_sigma_deg > 0 ? cfg.recalibration.prior_sigma_deg
+                             : caps.pan_step_deg > 0              ? caps.pan_step_deg * quantisation
+                                                                  : 0.5;
+    const double tilt_sigma = cfg.recalibration.prior_sigma_deg > 0 ? cfg.recalibration.prior_sigma_deg
+                              : caps.tilt_step_deg > 0             ? caps.tilt_step_deg * quantisation
+                                                                   : 0.5;
+    const auto t_head = SteadyClock::now();
+    auto head = EstimateJobHead(job_settings, out.image_size, plan, pan_sigma, tilt_sigma);
+    solve_s += since(t_head);
+    if (cancel) return fail(kCancelledError);
+    if (head) {
+      out.head = head->head;
+      for (size_t i = 0; i < out.zooms.size() && i < head->zooms.size(); ++i) out.zooms[i] = head->zooms[i];
+      PTZCAL_LOG(kLog, kInfo) << "job " << request.id << ": head pan_scale " << head->head.geometry.pan_scale
+                              << " tilt_scale " << head->head.geometry.tilt_scale << " tilt_offset "
+                              << head->head.geometry.tilt_offset_deg << " collimation " << head->head.geometry.collimation_deg
+                              << " trunnion " << head->head.geometry.trunnion_deg << " roll "
+                              << head->head.geometry.camera_roll_deg << " (noise " << head->pixel_noise_px << " px)";
+    } else {
+      out.head_error = head.error();
+      PTZCAL_LOG(kLog, kWarning) << "job " << request.id << ": no head estimate: " << head.error();
+    }
+  }
   record_timing();
   out.state = JobOutcome::State::kDone;
   return out;

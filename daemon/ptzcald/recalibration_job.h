@@ -14,14 +14,17 @@
 #include <atomic>
 #include <expected>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
 
+#include "calib/bundle/rotating_bundle.h"
 #include "daemon/core/calibration_record.h"
 #include "daemon/core/config.h"
+#include "daemon/core/error.h"
 #include "daemon/ptzcald/device_worker.h"
 
 namespace ptzcal::daemon {
@@ -44,14 +47,19 @@ struct ZoomSolveInput {
   // and the focal length are confounded (image shift = focal x angle); with the head known, the
   // reported angles are corrected through it and its terms held, so the shift pins the focal.
   std::optional<calib::HeadGeometry> head;
+  // When set, the solver leaves here the matched points it used (frame: index into `frames`;
+  // point: a track id local to this setting; the distorted pixel), for the job's joint estimate of
+  // the head over all its settings.
+  std::shared_ptr<std::vector<calib::BundleObservation>> tracks_out;
 };
 
 // Progress inside a solve: stage name, step, total.
 using SolveProgress = std::function<void(const std::string& stage, int step, int total)>;
 
 // The vision front end and the solvers, from frames to one zoom setting's calibration. Must return
-// promptly (with an error) once `cancel` becomes true.
-using SolveFn = std::function<std::expected<ZoomCalibration, std::string>(
+// promptly (with an error) once `cancel` becomes true. The error's code says why (not-converged,
+// poorly-determined, degenerate-motion, ...; daemon/core/error.h).
+using SolveFn = std::function<Result<ZoomCalibration>(
     const ZoomSolveInput& input, const RecalibrationSection& plan, const std::atomic<bool>& cancel,
     const SolveProgress& progress)>;
 
@@ -75,9 +83,10 @@ struct JobRequest {
 
 struct JobOutcome {
   enum class State { kDone, kFailed, kCancelled } state = State::kFailed;
-  std::string error;
+  Error error;  // on kFailed and kCancelled: the code for the JOB event, and the reason
   std::vector<ZoomCalibration> zooms;  // on kDone
   std::optional<HeadRecord> head;      // on kDone, when the frames carried reported angles
+  std::string head_error;              // on kDone without a head: why it could not be estimated
   // Seconds: wall_s, and in it motion_s (the head moving: the plan's pure motion time), settle_s,
   // grab_s, measure_s (the bootstrap's features and registrations), solve_s.
   nlohmann::json timing = nlohmann::json::object();
