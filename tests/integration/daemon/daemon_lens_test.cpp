@@ -59,7 +59,7 @@ class DaemonLens : public ::testing::Test {
   JsonClient c_;
 };
 
-// Enabled once the mock scene carries detail at 21000 px (its texture is 11 px/deg today).
+// Held disabled until it passes here: the principal point at zoom 1 came out 18 px off (3.7 sd).
 TEST_F(DaemonLens, DISABLED_ThirtyTimesZoomAtEightSettings) {
   const auto truth = Start(
       "[recalibration]\nzoom_settings = [0, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9, 1]\n"
