@@ -1,4 +1,4 @@
-// The matches file: the input of `ptzcal selfcal` (issue 2's schema, docs/matches-format.md).
+// The matches file: the input of `ptzcal selfcal` (schema: docs/matches-format.md).
 // One file holds several independent self-calibration problems, each a set of frames of one
 // rotating camera and point correspondences between pairs of them, in pixels with the origin at
 // the top-left and the image centre at (width/2, height/2) (calib/core/camera_model.h). The
@@ -23,6 +23,9 @@ struct MatchFrame {
   std::string id;
   std::optional<double> pan_deg;   // hardware-reported, relative to the first frame
   std::optional<double> tilt_deg;  // (calib/core/rotation.h convention)
+  // Hardware zoom reading: frames with equal values share intrinsics in the bundle; a frame
+  // without one is at the reference's setting. No frame with one: the closed form decides.
+  std::optional<double> zoom = std::nullopt;
 };
 
 struct MatchPair {
