@@ -57,6 +57,7 @@ struct RecalibrationSection {
   // head's encoder as it reports it (capabilities pan_step_deg / tilt_step_deg), or 0.5 deg when
   // the head does not report its step.
   double prior_sigma_deg = 0.0;
+  double principal_point_sigma_px = 0.0;   // principal point prior around the image centre; 0: 3% of the diagonal
   double max_rms_px = 1.5;                 // validation before a result is committed
   double max_focal_change = 0.25;          // relative change from the previous calibration
   int settle_timeout_ms = 15000;           // wait-for-idle bound per move
@@ -111,7 +112,7 @@ struct MockSection {
   double zoom_raw_max = 16384.0;
   double noise_sigma = 1.0;  // grey levels
   unsigned seed = 1;
-  int panorama_width = 4096;  // the scene texture's width (its height is half)
+  int panorama_width = 4096;  // texel density of procedural movers (docs/config.md)
 };
 
 struct Config {

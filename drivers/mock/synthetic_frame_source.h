@@ -16,6 +16,8 @@
 #include <utility>
 #include <vector>
 
+#include <opencv2/core/mat.hpp>
+
 #include "calib/core/camera_model.h"
 #include "calib/core/distortion.h"
 #include "drivers/common/clock.h"
@@ -57,7 +59,7 @@ struct SyntheticCamera {
   double camera_roll_deg = 0.0;
   double noise_sigma = 1.0;  // grey levels
   uint64_t scene_seed = 1;
-  int panorama_width = 4096;  // procedural scene texture, panorama_width x panorama_width / 2
+  int panorama_width = 4096;  // texel density of procedural movers (the sky has detail at any focal)
   int supersample = 2;
   int frame_interval_ms = 33;  // Grab() paces frames like a 30 fps camera (on the given clock)
 
@@ -102,6 +104,8 @@ class SyntheticFrameSource final : public FrameSource {
   uint64_t sequence_ = 0;
   int64_t last_frame_ns_ = 0;
   std::optional<MockPose> last_pose_;
+  cv::Mat last_radiance_;                      // noise-free frame of last_radiance_pose_
+  std::optional<MockPose> last_radiance_pose_;
   FrameSourceStats stats_;
 };
 
