@@ -2,22 +2,13 @@
 // replaced: the real-driver configuration of the footprint bench, on a machine without a camera.
 // (tests/integration/daemon/ptzcald_fakes also simulates a CAN bus, whose drive simulator thread
 // would be counted as the daemon's idle CPU.)
-#include <pthread.h>
-#include <signal.h>
-
 #include "daemon/ptzcald/hardware.h"
 #include "tests/support/v4l2/fake_v4l2_io.h"
 
 int PtzcaldMain(int argc, char** argv, const ptzcal::daemon::HardwareContext& context);
 
 int main(int argc, char** argv) {
-  // The daemon reads these from a signalfd: block them before any thread starts.
-  sigset_t mask;
-  sigemptyset(&mask);
-  sigaddset(&mask, SIGTERM);
-  sigaddset(&mask, SIGINT);
-  sigaddset(&mask, SIGHUP);
-  pthread_sigmask(SIG_BLOCK, &mask, nullptr);
+  // The fake starts no thread, so PtzcaldMain still blocks the signals before any thread exists.
   ptzcal::testing::FakeV4l2Options video_options;
   video_options.path = "/dev/video0";
   ptzcal::testing::FakeV4l2Io video(video_options);
