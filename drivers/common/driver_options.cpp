@@ -154,15 +154,24 @@ OptionSpec OptionalString(std::string key, std::string doc, std::vector<std::str
   return s;
 }
 
-OptionSpec IntegerOption(std::string key, std::string doc, int64_t default_value, double min, double max) {
+namespace {
+// An integer or number option with a range; the two public makers differ only in the type.
+OptionSpec RangedOption(std::string key, OptionType type, std::string doc, OptionValue default_value,
+                        double min, double max) {
   OptionSpec s;
   s.key = std::move(key);
-  s.type = OptionType::kInteger;
+  s.type = type;
   s.doc = std::move(doc);
-  s.default_value = OptionValue(default_value);
+  s.default_value = std::move(default_value);
   s.min = min;
   s.max = max;
   return s;
+}
+}  // namespace
+
+OptionSpec IntegerOption(std::string key, std::string doc, int64_t default_value, double min, double max) {
+  return RangedOption(std::move(key), OptionType::kInteger, std::move(doc), OptionValue(default_value), min,
+                      max);
 }
 
 OptionSpec RequiredInteger(std::string key, std::string doc, double min, double max) {
@@ -173,14 +182,8 @@ OptionSpec RequiredInteger(std::string key, std::string doc, double min, double 
 }
 
 OptionSpec NumberOption(std::string key, std::string doc, double default_value, double min, double max) {
-  OptionSpec s;
-  s.key = std::move(key);
-  s.type = OptionType::kNumber;
-  s.doc = std::move(doc);
-  s.default_value = OptionValue(default_value);
-  s.min = min;
-  s.max = max;
-  return s;
+  return RangedOption(std::move(key), OptionType::kNumber, std::move(doc), OptionValue(default_value), min,
+                      max);
 }
 
 OptionSpec RequiredNumber(std::string key, std::string doc, double min, double max) {
