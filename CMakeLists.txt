@@ -20,6 +20,9 @@ option(PTZCAL_WERROR "Treat compiler warnings as errors (CI)" OFF)
 # a tree without layer roots and so reuses a compiler cache built from one.
 option(PTZCAL_LAYER_INCLUDES "Per-layer include roots that enforce the layering" OFF)
 option(PTZCAL_BUILD_MANPAGES "Build the manual pages (needs scdoc)" ON)
+# Test binaries share one precompiled header of GoogleTest, GoogleMock, Eigen and the standard
+# library (tests/pch): about a third of a cold build's CPU time.
+option(PTZCAL_PCH "Precompiled header for the test binaries" ON)
 option(PTZCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 if(PTZCAL_SANITIZE)
