@@ -173,12 +173,19 @@ function(ptzcal_add_test name)
   if(NOT ARG_LABELS)
     set(ARG_LABELS unit)
   endif()
+  # On a fresh clone ctest has no measured costs (Testing/Temporary/CTestCostData.txt) and starts
+  # tests in the order they were added, so a minute-long suite may start last and run alone.
+  # Slow suites start first; ctest replaces these guesses with measurements after one run.
+  set(cost 1)
+  if("slow" IN_LIST ARG_LABELS)
+    set(cost 100)
+  endif()
   include(GoogleTest)
   # Test names are "<binary>.<Suite>.<Case>", so `ctest -R calib_geometry_test` selects a binary.
   gtest_discover_tests(${name}
     TEST_PREFIX "${name}."
     DISCOVERY_TIMEOUT 60
-    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}")
+    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}" COST ${cost})
 endfunction()
 
 # ptzcal_add_benchmark(NAME SRCS ... DEPS ...): a Google Benchmark binary (not run by ctest).

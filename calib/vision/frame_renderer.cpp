@@ -354,12 +354,14 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
   const int s = spec.supersample;
   const Eigen::Matrix3d ref_from_cam = OrientationFromPanTiltRollDeg(spec.angles);
   const Eigen::Vector3d origin = ref_from_cam * spec.centre_offset_m;
-  std::optional<RadialUndistorter> undistorter;
+  std::optional<RadialScaleTable> undistorter;
   if (spec.distortion.model != DistortionModel::kNone) {
     // The extra row and column of sample points used for footprints lie within one pixel outside.
     auto u = RadialUndistorter::Create(spec.distortion, MaxNormalizedRadius(k, size, 2.0));
     if (!u) return std::unexpected(u.error());
-    undistorter = std::move(*u);
+    auto table = RadialScaleTable::Create(*u);
+    if (!table) return std::unexpected(table.error());
+    undistorter = std::move(*table);
   }
 
   std::vector<MoverFrame> movers;
@@ -390,13 +392,10 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
       double x = xd;
       double y = yd;
       if (undistorter) {
-        const double rd = std::hypot(xd, yd);
-        auto r = undistorter->UndistortRadius(rd);
-        if (!r) return std::unexpected(r.error());
-        if (rd > 0.0) {
-          x = xd * (*r / rd);
-          y = yd * (*r / rd);
-        }
+        auto scale = undistorter->Scale(std::sqrt(xd * xd + yd * yd));
+        if (!scale) return std::unexpected(scale.error());
+        x = xd * *scale;
+        y = yd * *scale;
       }
       (*rays)[static_cast<size_t>(i)] = (ref_from_cam * Eigen::Vector3d(x, y, 1.0)).normalized();
     }

@@ -103,6 +103,21 @@ Result<double> RadialUndistorter::UndistortRadius(double rd) const {
   return r;
 }
 
+Result<RadialScaleTable> RadialScaleTable::Create(const RadialUndistorter& undistorter) {
+  RadialScaleTable t;
+  t.max_rd_ = undistorter.MaxDistortedRadius();
+  t.inv_step_ = kNodes / t.max_rd_;
+  t.scale_.resize(kNodes + 1);
+  t.scale_[0] = undistorter.CentreScale();
+  for (int i = 1; i <= kNodes; ++i) {
+    const double rd = std::min(t.max_rd_, i * (t.max_rd_ / kNodes));
+    auto r = undistorter.UndistortRadius(rd);
+    if (!r) return std::unexpected(r.error());
+    t.scale_[static_cast<size_t>(i)] = *r / rd;
+  }
+  return t;
+}
+
 Eigen::Vector2d ApplyDistortion(const Intrinsics& k, const Distortion& d, const Eigen::Vector2d& px) {
   const double y = (px.y() - k.cy) / k.fy;
   const double x = (px.x() - k.cx - k.skew * y) / k.fx;

@@ -57,6 +57,51 @@ INSTANTIATE_TEST_SUITE_P(Models, VisionUndistortRoundTrip,
                          ::testing::Values(Distortion{}, Poly(-0.3, 0.0), Poly(0.1, 0.02),
                                            Poly(-0.25, 0.05), Analytic(-0.2, 0.03), Piecewise()));
 
+// The renderer's table of r / rd against the exact inverse, between its nodes (where the linear
+// interpolation error is largest) and at both ends of its range.
+class VisionRadialScaleTable : public ::testing::TestWithParam<Distortion> {};
+
+TEST_P(VisionRadialScaleTable, InterpolatesTheExactInverseWithin1e9) {
+  const double max_rd = 0.5;
+  auto u = RadialUndistorter::Create(GetParam(), max_rd);
+  ASSERT_TRUE(u.has_value()) << u.error().ToString();
+  auto table = RadialScaleTable::Create(*u);
+  ASSERT_TRUE(table.has_value()) << table.error().ToString();
+  const double step = max_rd / RadialScaleTable::kNodes;
+  double worst = 0.0;
+  for (int i = 0; i < RadialScaleTable::kNodes; i += 7) {
+    for (double frac : {0.5, 0.25, 0.999}) {
+      const double rd = (i + frac) * step;
+      auto exact = u->UndistortRadius(rd);
+      ASSERT_TRUE(exact.has_value());
+      auto scale = table->Scale(rd);
+      ASSERT_TRUE(scale.has_value());
+      worst = std::max(worst, std::abs(*scale - *exact / rd) / (*exact / rd));
+    }
+  }
+  EXPECT_LT(worst, 1e-9);
+  auto at_end = table->Scale(max_rd);
+  ASSERT_TRUE(at_end.has_value());
+  EXPECT_NEAR(*at_end, *u->UndistortRadius(max_rd) / max_rd, 1e-12);
+  // At the centre the ratio is its limit 1 / f(0) (not 1 for the piecewise model).
+  const Distortion& d = GetParam();
+  auto at_zero = table->Scale(0.0);
+  ASSERT_TRUE(at_zero.has_value());
+  EXPECT_NEAR(*at_zero, 1.0 / RadialFactor(d.model, d.coeffs.data(), 0.0, d.r2), 1e-12);
+  for (double rd : {1e-6, 0.3 * step}) {
+    auto scale = table->Scale(rd);
+    ASSERT_TRUE(scale.has_value());
+    EXPECT_NEAR(*scale, *u->UndistortRadius(rd) / rd, 1e-9) << "rd " << rd;
+  }
+  EXPECT_EQ(table->Scale(max_rd * 1.0001).error().code, Errc::kInvalidArgument);
+  EXPECT_EQ(table->Scale(-1e-6).error().code, Errc::kInvalidArgument);
+  EXPECT_EQ(table->Scale(std::nan("")).error().code, Errc::kInvalidArgument);
+}
+
+INSTANTIATE_TEST_SUITE_P(Models, VisionRadialScaleTable,
+                         ::testing::Values(Poly(-0.3, 0.0), Poly(0.1, 0.02), Poly(-0.25, 0.05),
+                                           Analytic(-0.2, 0.03), Analytic(0.15, -0.05), Piecewise()));
+
 // Strong barrel distortion folds r f(r) over inside the image: no inverse exists there.
 TEST(VisionRadialUndistorter, FoldingModelIsNotInvertible) {
   // r (1 - 1.5 r^2) peaks at r = 0.471, distorted radius 0.314; a wide image reaches 0.5.
