@@ -98,11 +98,13 @@ namespace ptzcal::daemon {
 namespace {
 
 TEST(Protocol, ANulByteAnywhereMakesTheLineBadJson) {
-  using namespace std::string_literals;
+  using namespace std::string_view_literals;
   nlohmann::json id;
-  for (const std::string& line : {R"({"command":"move","pan_deg":30,"wait":true})"s + '\0' + "junk",
-                                 "\0"s + R"({"command":"status"})",
-                                 R"({"command":"sta)"s + '\0' + R"(tus"})"}) {
+  // Spelled as string_view literals with the NUL inside: GCC 12 at -O3 reports a false
+  // -Warray-bounds on `std::string&& + char` here.
+  for (const std::string_view line : {R"({"command":"move","pan_deg":30,"wait":true})" "\0" "junk"sv,
+                                      "\0" R"({"command":"status"})"sv,
+                                      R"({"command":"sta)" "\0" R"(tus"})"sv}) {
     auto r = ParseRequest(line, &id);
     ASSERT_FALSE(r) << "accepted a line with a NUL byte";
     EXPECT_EQ(r.error().code, Errc::kBadJson);
