@@ -44,6 +44,12 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+# IP cameras: the onvif driver (libcurl, pugixml, OpenSSL) and the simulated ONVIF camera's HTTP
+# server (libmicrohttpd).
+find_package(CURL REQUIRED)
+find_package(pugixml REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+pkg_check_modules(MICROHTTPD REQUIRED IMPORTED_TARGET libmicrohttpd)
 if(PTZCAL_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()

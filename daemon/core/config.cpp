@@ -160,6 +160,17 @@ std::optional<drivers::OptionInput> OptionInputOf(const toml::node& v) {
   if (auto i = v.value_exact<int64_t>()) return drivers::OptionInput{drivers::OptionValue(*i)};
   if (auto d = v.value_exact<double>()) return drivers::OptionInput{drivers::OptionValue(*d)};
   if (auto b = v.value_exact<bool>()) return drivers::OptionInput{drivers::OptionValue(*b)};
+  // [min, max]: an array of two numbers.
+  if (const auto* a = v.as_array(); a && a->size() == 2) {
+    double ends[2];
+    for (size_t i = 0; i < 2; ++i) {
+      const toml::node& e = *a->get(i);
+      if (auto d = e.value_exact<double>()) ends[i] = *d;
+      else if (auto n = e.value_exact<int64_t>()) ends[i] = static_cast<double>(*n);
+      else return std::nullopt;
+    }
+    return drivers::OptionInput{drivers::OptionValue(drivers::NumberRange{ends[0], ends[1]})};
+  }
   return std::nullopt;
 }
 
@@ -173,7 +184,7 @@ drivers::OptionInputs OptionInputsOf(const toml::table& t, const std::string& se
     for (const char* s : skip) skipped = skipped || key == s;
     if (skipped) continue;
     if (auto input = OptionInputOf(v)) in[key] = *input;
-    else r.Fail(section + "." + key, "expected a string, number or boolean, got " + Reader::TypeName(v));
+    else r.Fail(section + "." + key, "expected a string, number, boolean or [min, max], got " + Reader::TypeName(v));
   }
   return in;
 }

@@ -33,7 +33,8 @@ std::string TypeOfValue(const OptionValue& v) {
     case 0: return "boolean";
     case 1: return "integer";
     case 2: return "number";
-    default: return "string";
+    case 3: return "string";
+    default: return "range";
   }
 }
 
@@ -49,6 +50,25 @@ std::string ChoiceList(const std::vector<std::string>& choices) {
 // Parses command-line text as the option's type; nullopt with *why set when it does not parse.
 std::optional<OptionValue> FromText(const OptionSpec& spec, const std::string& text, std::string* why) {
   switch (spec.type) {
+    case OptionType::kNumberRange: {
+      // "min,max", brackets and spaces allowed: "[-170, 170]".
+      std::string t;
+      for (char c : text)
+        if (c != ' ' && c != '[' && c != ']') t.push_back(c);
+      const size_t comma = t.find(',');
+      const std::string a = comma == std::string::npos ? "" : t.substr(0, comma);
+      const std::string b = comma == std::string::npos ? "" : t.substr(comma + 1);
+      char* end_a = nullptr;
+      char* end_b = nullptr;
+      errno = 0;
+      const double lo = std::strtod(a.c_str(), &end_a);
+      const double hi = std::strtod(b.c_str(), &end_b);
+      if (a.empty() || b.empty() || *end_a != '\0' || *end_b != '\0' || errno == ERANGE) {
+        *why = "expected two numbers MIN,MAX, got '" + text + "'";
+        return std::nullopt;
+      }
+      return OptionValue(NumberRange{lo, hi});
+    }
     case OptionType::kString: return OptionValue(text);
     case OptionType::kBoolean:
       if (text == "true") return OptionValue(true);
@@ -100,6 +120,10 @@ std::optional<OptionValue> FromTyped(const OptionSpec& spec, const OptionValue& 
       if (auto* i = std::get_if<int64_t>(&v)) return OptionValue(static_cast<double>(*i));
       *why = "expected a number, got " + TypeOfValue(v);
       return std::nullopt;
+    case OptionType::kNumberRange:
+      if (std::holds_alternative<NumberRange>(v)) return v;
+      *why = "expected [min, max], got " + TypeOfValue(v);
+      return std::nullopt;
   }
   return std::nullopt;
 }
@@ -108,7 +132,13 @@ std::optional<std::string> CheckRange(const OptionSpec& spec, const OptionValue&
   double x = 0.0;
   if (auto* i = std::get_if<int64_t>(&v)) x = static_cast<double>(*i);
   else if (auto* d = std::get_if<double>(&v)) x = *d;
-  else if (auto* s = std::get_if<std::string>(&v)) {
+  else if (auto* r = std::get_if<NumberRange>(&v)) {
+    if (!std::isfinite(r->min) || !std::isfinite(r->max)) return "must be finite";
+    if (!(r->min < r->max)) return "min must be below max, got " + FormatValue(v);
+    for (double end : {r->min, r->max})
+      if (end < spec.min || end > spec.max) return "each end must be in " + RangeText(spec) + ", got " + FormatValue(v);
+    return std::nullopt;
+  } else if (auto* s = std::get_if<std::string>(&v)) {
     if (spec.choices.empty()) return std::nullopt;
     for (const auto& c : spec.choices)
       if (*s == c) return std::nullopt;
@@ -193,6 +223,16 @@ OptionSpec RequiredNumber(std::string key, std::string doc, double min, double m
   return s;
 }
 
+OptionSpec OptionalNumberRange(std::string key, std::string doc, double min, double max) {
+  OptionSpec s;
+  s.key = std::move(key);
+  s.type = OptionType::kNumberRange;
+  s.doc = std::move(doc);
+  s.min = min;
+  s.max = max;
+  return s;
+}
+
 OptionSpec BooleanOption(std::string key, std::string doc, bool default_value) {
   OptionSpec s;
   s.key = std::move(key);
@@ -208,6 +248,7 @@ std::string_view ToString(OptionType type) {
     case OptionType::kInteger: return "integer";
     case OptionType::kNumber: return "number";
     case OptionType::kBoolean: return "boolean";
+    case OptionType::kNumberRange: return "[min, max]";
   }
   return "string";
 }
@@ -215,7 +256,8 @@ std::string_view ToString(OptionType type) {
 std::string DescribeValue(const OptionSpec& spec) {
   if (spec.type == OptionType::kString && !spec.choices.empty()) return "one of " + ChoiceList(spec.choices);
   std::string s(ToString(spec.type));
-  if (const std::string range = RangeText(spec); !range.empty()) s += " " + range;
+  if (const std::string range = RangeText(spec); !range.empty())
+    s += (spec.type == OptionType::kNumberRange ? ", each " : " ") + range;
   return s;
 }
 
@@ -224,7 +266,13 @@ std::string FormatValue(const OptionValue& value) {
     case 0: return std::get<bool>(value) ? "true" : "false";
     case 1: return std::to_string(std::get<int64_t>(value));
     case 2: return FormatNumber(std::get<double>(value));
-    default: return "\"" + std::get<std::string>(value) + "\"";
+    case 3: return "\"" + std::get<std::string>(value) + "\"";
+    default: {
+      const auto& r = std::get<NumberRange>(value);
+      std::string t = "[";
+      t.append(FormatNumber(r.min)).append(", ").append(FormatNumber(r.max)).append("]");
+      return t;
+    }
   }
 }
 
@@ -244,6 +292,13 @@ int64_t OptionValues::Integer(std::string_view key, int64_t fallback) const {
   if (it == values_.end()) return fallback;
   if (auto* i = std::get_if<int64_t>(&it->second)) return *i;
   return fallback;
+}
+
+std::optional<NumberRange> OptionValues::Range(std::string_view key) const {
+  auto it = values_.find(key);
+  if (it == values_.end()) return std::nullopt;
+  if (auto* r = std::get_if<NumberRange>(&it->second)) return *r;
+  return std::nullopt;
 }
 
 double OptionValues::Number(std::string_view key, double fallback) const {

@@ -27,12 +27,20 @@ class V4l2Io;
 struct MockPtzOptions;
 struct SyntheticCamera;
 
-enum class OptionType { kString, kInteger, kNumber, kBoolean };
+// kNumberRange: an interval [min, max] of numbers (TOML `key = [-170, 170]`, command line
+// `--key -170,170`), each end within the option's range, min < max.
+enum class OptionType { kString, kInteger, kNumber, kBoolean, kNumberRange };
 
 std::string_view ToString(OptionType type);
 
+struct NumberRange {
+  double min = 0.0;
+  double max = 0.0;
+  bool operator==(const NumberRange&) const = default;
+};
+
 // One value of a declared type. Integers are int64_t, numbers double.
-using OptionValue = std::variant<bool, int64_t, double, std::string>;
+using OptionValue = std::variant<bool, int64_t, double, std::string, NumberRange>;
 
 struct OptionSpec {
   std::string key;  // snake_case; the command line spells it --key-with-dashes
@@ -57,6 +65,8 @@ OptionSpec RequiredInteger(std::string key, std::string doc, double min, double 
 OptionSpec NumberOption(std::string key, std::string doc, double default_value, double min, double max);
 OptionSpec RequiredNumber(std::string key, std::string doc, double min, double max);
 OptionSpec BooleanOption(std::string key, std::string doc, bool default_value);
+// A range option with no default (absent unless given); each end within [min, max].
+OptionSpec OptionalNumberRange(std::string key, std::string doc, double min, double max);
 
 // A documentation-ready description of the value: "integer 1..255", "one of off, kernel, echo".
 std::string DescribeValue(const OptionSpec& spec);
@@ -90,6 +100,7 @@ class OptionValues {
   int64_t Integer(std::string_view key, int64_t fallback = 0) const;
   double Number(std::string_view key, double fallback = 0.0) const;
   bool Boolean(std::string_view key, bool fallback = false) const;
+  std::optional<NumberRange> Range(std::string_view key) const;
   void Set(std::string key, OptionValue value) { values_[std::move(key)] = std::move(value); }
   void Erase(std::string_view key);
   const std::map<std::string, OptionValue, std::less<>>& values() const { return values_; }

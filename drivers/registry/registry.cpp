@@ -2,6 +2,7 @@
 
 #include "drivers/can/cia402_spec.h"
 #include "drivers/mock/mock_spec.h"
+#include "drivers/onvif/onvif_spec.h"
 #include "drivers/pelco_d/pelco_d_spec.h"
 #include "drivers/sim/sim_device.h"
 #include "drivers/sim/simulate_option.h"
@@ -18,7 +19,7 @@ std::string Owner(const PtzDriverSpec& spec) { return "driver '" + spec.name + "
 const std::vector<const PtzDriverSpec*>& PtzDriverTable() {
   static const std::vector<const PtzDriverSpec*> table = {
       &MockDriverSpec(), &PelcoDDriverSpec(), &ViscaDriverSpec(), &ViscaIpDriverSpec(),
-      &UvcDriverSpec(),  &Cia402DriverSpec(),
+      &UvcDriverSpec(),  &Cia402DriverSpec(), &OnvifDriverSpec(),
   };
   return table;
 }
@@ -156,7 +157,11 @@ std::string FormatOptionsHelp(const std::vector<OptionSpec>& options) {
     // Built with append(): GCC 12 warns falsely (-Wrestrict, PR 105329) on chained operator+.
     std::string line = "    --";
     line.append(FlagFromKey(o.key));
-    if (o.type != OptionType::kBoolean) line.append(o.type == OptionType::kString ? " S" : o.type == OptionType::kInteger ? " N" : " X");
+    if (o.type != OptionType::kBoolean)
+      line.append(o.type == OptionType::kString    ? " S"
+                  : o.type == OptionType::kInteger ? " N"
+                  : o.type == OptionType::kNumber  ? " X"
+                                                   : " MIN,MAX");
     if (line.size() < 30) line.resize(30, ' ');
     else line += "  ";
     line += DescribeValue(o);

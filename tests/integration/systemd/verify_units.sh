@@ -28,4 +28,12 @@ esac
 test -x "$stage/usr/sbin/ptzcald" || { echo "ExecStart binary not installed"; exit 1; }
 "$stage/usr/sbin/ptzcald" --check-config --config "$stage/etc/ptzcal/ptzcald.toml"
 "$(dirname "$0")/../../../scripts/verify-units" "$stage" "$unit_dir/ptzcald.service" "$unit_dir/ptzcald.socket"
+# The service with each documented drop-in in place, as docs/systemd.md installs them.
+for dropin in "$stage"/usr/share/doc/ptzcal/systemd/*.conf; do
+  test -f "$dropin" || { echo "no drop-ins installed"; exit 1; }
+  mkdir -p "$stage/etc/systemd/system/ptzcald.service.d"
+  cp "$dropin" "$stage/etc/systemd/system/ptzcald.service.d/"
+  "$(dirname "$0")/../../../scripts/verify-units" "$stage" "$unit_dir/ptzcald.service"
+  rm "$stage/etc/systemd/system/ptzcald.service.d/$(basename "$dropin")"
+done
 echo "units verified"
