@@ -1,7 +1,10 @@
 #include "drivers/onvif/onvif_spec.h"
 
-#include "drivers/onvif/http_transport.h"
+#include <mutex>
+
+#include "base/module_loader.h"
 #include "drivers/onvif/onvif_driver.h"
+#include "drivers/onvif/onvif_module_internal.h"
 
 namespace ptzcal::drivers {
 namespace {
@@ -21,6 +24,24 @@ OptionIssues CheckOnvif(const OptionValues& o) {
   return issues;
 }
 
+// The module's maker, loaded once and kept for the life of the process (the drivers it makes run
+// its code).
+Result<PtzcalOnvifMakeDriver*> OnvifModule() {
+  static std::mutex mutex;
+  static PtzcalOnvifMakeDriver* make = nullptr;
+  std::lock_guard lock(mutex);
+  if (make) return make;
+  auto path = ptzcal::FindModule(PTZCAL_ONVIF_MODULE_FILE, ptzcal::ModuleSearchDirs(PTZCAL_MODULE_DIR_ENV));
+  if (!path) return MakeError(Errc::kNotSupported, "the onvif driver's module: " + path.error());
+  auto module = ptzcal::LoadedModule::Open(*path);
+  if (!module) return MakeError(Errc::kNotSupported, "the onvif driver's module: " + module.error());
+  auto symbol = module->Symbol<PtzcalOnvifMakeDriver>("ptzcal_onvif_make_driver");
+  if (!symbol) return MakeError(Errc::kNotSupported, "the onvif driver's module: " + symbol.error());
+  module->Leak();
+  make = *symbol;
+  return make;
+}
+
 Result<std::unique_ptr<PtzDriver>> MakeOnvif(const OptionValues& o, const DriverContext& context) {
   OnvifOptions v;
   v.url = o.String("url");
@@ -35,8 +56,9 @@ Result<std::unique_ptr<PtzDriver>> MakeOnvif(const OptionValues& o, const Driver
   v.invert_tilt = o.Boolean("invert_tilt");
   v.max_pan_speed_dps = o.Number("max_pan_speed_dps");
   v.max_tilt_speed_dps = o.Number("max_tilt_speed_dps");
-  return std::unique_ptr<PtzDriver>(
-      std::make_unique<OnvifDriver>(std::make_unique<onvif::CurlHttpTransport>(), std::move(v), context.clock));
+  auto make = OnvifModule();
+  if (!make) return std::unexpected(make.error());
+  return std::unique_ptr<PtzDriver>((*make)(&v, context.clock));
 }
 
 }  // namespace

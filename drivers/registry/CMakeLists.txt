@@ -3,4 +3,5 @@
 ptzcal_add_library(ptzcal_drivers_registry
   SRCS registry.cpp
   DEPS ptzcal_driver_common ptzcal_drivers_mock ptzcal_drivers_serial ptzcal_drivers_sim ptzcal_drivers_v4l2
-       ptzcal_drivers_can ptzcal_drivers_onvif)
+       ptzcal_drivers_can ptzcal_drivers_onvif_spec)
+add_dependencies(ptzcal_drivers_registry ptzcal_onvif_module)  # what make()s an onvif driver loads it

@@ -95,7 +95,9 @@ int RunPtz(std::span<const std::string> args) {
   for (const auto& o : drivers::PtzDriverOptions(*spec)) {
     const std::string flag = drivers::FlagFromKey(o.key);
     own.insert(flag);
-    if (!a.Has(flag)) continue;
+    // A driver option spelt like one of this command's (onvif's timeout_ms) is the command's here:
+    // the driver keeps its default.
+    if (!a.Has(flag) || kCommandOptions.count(flag)) continue;
     if (o.type == drivers::OptionType::kBoolean) inputs[o.key] = drivers::OptionInput{drivers::OptionValue(true)};
     else inputs[o.key] = drivers::OptionInput{drivers::OptionValue(*a.Get(flag)), true};
   }

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "drivers/registry/registry.h"
+#include "tools/onvif_sim/onvif_sim_server.h"
 
 namespace ptzcal {
 namespace {
@@ -64,6 +65,27 @@ TEST(CliPtz, SimulatedCameraMovesThroughTheTable) {
   // Within one count of the EVI-D70's angle units (about 0.075 deg).
   EXPECT_NEAR(pan, 10.0, 0.08) << r.output;
   EXPECT_NEAR(tilt, 5.0, 0.08) << r.output;
+}
+
+// Bring-up of an IP camera: the simulated ONVIF camera in this process, the real binary moving it.
+TEST(CliPtz, OnvifCameraMovesThroughTheTable) {
+  sim_ip::SimulatedHead head;
+  sim_ip::OnvifSimServer camera(head);
+  ASSERT_TRUE(camera.Start());
+  const std::string driver = "ptz --driver onvif --url " + camera.device_url() +
+                             " --username admin --password secret --pan-range-deg=-170,170 --tilt-range-deg -30,90 ";
+  CliRun r = Ptzcal(driver + "move-abs 10 5");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NEAR(head.State().pan_deg, 10.0, 1e-6) << r.output;
+  EXPECT_NEAR(head.State().tilt_deg, 5.0, 1e-6) << r.output;
+  r = Ptzcal(driver + "status");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("onvif["), std::string::npos) << r.output;
+  r = Ptzcal("ptz --driver onvif --url " + camera.device_url() + " --username admin --password wrong " +
+             "--pan-range-deg=-170,170 --tilt-range-deg=-30,90 status");
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("authentication failed"), std::string::npos) << r.output;
+  EXPECT_TRUE(camera.violations().empty()) << camera.violations().front();
 }
 
 // An absent device is a device error (exit 1), not a usage error: the options were right.

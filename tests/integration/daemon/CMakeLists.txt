@@ -44,7 +44,7 @@ ptzcal_target_options(ptzcald_fakes)
 # examples of docs/config.md), and with devices absent.
 ptzcal_add_test(daemon_drivers_test
   SRCS daemon_drivers_test.cpp
-  DEPS ptzcal_daemon_fixture ptzcal_drivers_sim
+  DEPS ptzcal_daemon_fixture ptzcal_drivers_sim ptzcal_onvif_sim
   TIMEOUT 180)
 target_compile_definitions(daemon_drivers_test PRIVATE PTZCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(daemon_drivers_test ptzcald ptzcald_fakes)

@@ -1,6 +1,7 @@
 // ptzcald started through its configuration file with each driver's documented [ptz] keys: the
 // example of docs/config.md for that driver, verbatim but for the device path of a serial head
-// (the pty of a simulated camera this test runs) and the address of a VISCA-over-IP camera. The
+// (the pty of a simulated camera this test runs), the address of a VISCA-over-IP camera and the
+// device service and password file of an ONVIF camera (tools/onvif_sim, in this process). The
 // CAN and V4L2 heads run on the fakes of tests/support (ptzcald_fakes, the real daemon on fake
 // system calls), which also serve the /dev/video0 frames of every example. Each daemon must open
 // its head and frames without a device error and move the head where it was asked. Absent devices
@@ -20,6 +21,7 @@
 #include "drivers/sim/sim_pelco_d.h"
 #include "drivers/sim/sim_visca.h"
 #include "tests/integration/daemon/daemon_fixture.h"
+#include "tools/onvif_sim/onvif_sim_server.h"
 
 namespace ptzcal::testing {
 namespace {
@@ -107,6 +109,22 @@ TEST_P(DaemonDriverTest, StartsWithTheDocumentedKeysAndMovesTheHead) {
     toml = SetPtzKey(toml, "host", "\"127.0.0.1\"");
     toml = SetPtzKey(toml, "port", std::to_string(ip_camera->port()));
   }
+  sim_ip::SimulatedHead onvif_head;
+  std::unique_ptr<sim_ip::OnvifSimServer> onvif_camera;
+  std::string password_dir;
+  if (driver == "onvif") {
+    sim_ip::OnvifSimOptions o;
+    o.username = "ptzcal";  // the example's
+    o.password = "example-password";
+    onvif_camera = std::make_unique<sim_ip::OnvifSimServer>(onvif_head, o);
+    ASSERT_TRUE(onvif_camera->Start());
+    password_dir = MakeTempDir("ptzcal-onvif-");
+    const std::string password_file = password_dir + "/onvif.password";
+    std::ofstream(password_file) << o.password << "\n";
+    std::filesystem::permissions(password_file, std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+    toml = SetPtzKey(toml, "url", Quoted(onvif_camera->device_url()));
+    toml = SetPtzKey(toml, "password_file", Quoted(password_file));
+  }
   Start(toml);
 
   auto moved = client_.Call({{"command", "move"}, {"pan_deg", 12.0}, {"tilt_deg", 5.0}, {"wait", true}}, 60000);
@@ -123,10 +141,19 @@ TEST_P(DaemonDriverTest, StartsWithTheDocumentedKeysAndMovesTheHead) {
   const std::string name = (*s)["ptz"].get<std::string>();
   const std::string stem = driver == "pelco-d" ? "pelco" : driver == "visca-ip" ? "visca" : driver;
   EXPECT_NE(name.find(stem), std::string::npos) << name;
+  if (onvif_camera) {
+    EXPECT_NEAR(onvif_head.State().pan_deg, 12.0, 1e-6) << "the simulated head itself";
+    EXPECT_NEAR(onvif_head.State().tilt_deg, 5.0, 1e-6);
+    EXPECT_TRUE(onvif_camera->violations().empty()) << onvif_camera->violations().front();
+    daemon_->Stop();
+    daemon_.reset();
+    onvif_camera->Stop();
+    std::filesystem::remove_all(password_dir);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Drivers, DaemonDriverTest,
-                         ::testing::Values("mock", "pelco-d", "visca", "visca-ip", "uvc", "cia402"),
+                         ::testing::Values("mock", "pelco-d", "visca", "visca-ip", "uvc", "cia402", "onvif"),
                          [](const ::testing::TestParamInfo<std::string>& i) {
                            std::string n = i.param;
                            for (char& c : n)
@@ -174,7 +201,12 @@ INSTANTIATE_TEST_SUITE_P(
                "can7"},
         Absent{"video", "[ptz]\ndriver = \"uvc\"\ndevice = \"/dev/video5\"\n[frames]\nsource = \"v4l2\"\n"
                         "device = \"/dev/video5\"\n",
-               "/dev/video5"}),
+               "/dev/video5"},
+        // Nothing listens on port 1: the connection is refused.
+        Absent{"onvif", "[ptz]\ndriver = \"onvif\"\nurl = \"http://127.0.0.1:1/onvif/device_service\"\n"
+                        "pan_range_deg = [-170, 170]\ntilt_range_deg = [-30, 90]\n[frames]\nsource = \"v4l2\"\n"
+                        "device = \"/dev/video0\"\n",
+               "http://127.0.0.1:1/onvif/device_service"}),
     [](const ::testing::TestParamInfo<Absent>& i) { return std::string(i.param.name); });
 
 // --check-config of the real binary: the documented examples pass; each refusal exits non-zero
@@ -194,7 +226,7 @@ int CheckConfig(const std::string& toml, std::string* out) {
 }
 
 TEST(DaemonCheckConfig, PassesTheDocumentedExamples) {
-  for (const char* driver : {"mock", "pelco-d", "visca", "visca-ip", "uvc", "cia402"}) {
+  for (const char* driver : {"mock", "pelco-d", "visca", "visca-ip", "uvc", "cia402", "onvif"}) {
     std::string out;
     EXPECT_EQ(CheckConfig(DocExample(driver), &out), 0) << driver << ": " << out;
     EXPECT_NE(out.find("configuration ok"), std::string::npos) << out;

@@ -3,3 +3,4 @@
 ptzcal_add_test(drivers_onvif_test
   SRCS onvif_driver_test.cpp onvif_soap_fuzz_test.cpp
   DEPS ptzcal_drivers_onvif ptzcal_drivers_registry ptzcal_onvif_sim)
+add_dependencies(drivers_onvif_test ptzcal_onvif_module)

@@ -386,6 +386,87 @@ TEST_F(OnvifDriverTest, SoftLimitsHoldForOnvifMoves) {
   EXPECT_GT(head_.State().pan_deg, 26.0) << "stopped far too early";
 }
 
+// Through the driver table, as ptzcald and `ptzcal ptz` make it: the maker loads ptzcal_onvif.so
+// (from the build tree here) and the driver it returns works.
+TEST_F(OnvifDriverTest, TheTableMakesTheDriverFromItsModule) {
+  StartServer();
+  const PtzDriverSpec* spec = FindPtzDriver("onvif");
+  ASSERT_NE(spec, nullptr);
+  OptionInputs in;
+  in["url"] = OptionInput{OptionValue(server_->device_url())};
+  in["username"] = OptionInput{OptionValue(std::string("admin"))};
+  in["password"] = OptionInput{OptionValue(std::string("secret"))};
+  in["pan_range_deg"] = OptionInput{OptionValue(NumberRange{-170.0, 170.0})};
+  in["tilt_range_deg"] = OptionInput{OptionValue(NumberRange{-30.0, 90.0})};
+  auto v = ValidatePtzOptions(*spec, in);
+  ASSERT_TRUE(std::holds_alternative<OptionValues>(v));
+  auto backend = MakePtzBackend(*spec, std::get<OptionValues>(v), DriverContext{});
+  ASSERT_TRUE(backend) << backend.error().ToString();
+  ASSERT_TRUE(backend->driver->Open());
+  EXPECT_THAT(backend->driver->Name(), HasSubstr("onvif["));
+  ASSERT_TRUE(backend->driver->MoveAbsolute(Abs(-12.0, 8.0)));
+  ASSERT_TRUE(backend->driver->WaitIdle(5000));
+  EXPECT_NEAR(head_.State().pan_deg, -12.0, 1e-6);
+  EXPECT_NEAR(head_.State().tilt_deg, 8.0, 1e-6);
+}
+
+// The simulator's checks are not vacuous: requests that break SOAP 1.2, the action or the token
+// are refused and recorded, and a tampered digest does not authenticate.
+TEST(OnvifSimulatorTest, RefusesWhatACorrectClientNeverSends) {
+  SimulatedHead head;
+  OnvifSimOptions so;
+  so.auth = OnvifAuth::kWsSecurity;
+  OnvifSimServer server(head, so);
+  ASSERT_TRUE(server.Start());
+  onvif::CurlHttpTransport http;
+  const std::string ptz = "http://127.0.0.1:" + std::to_string(server.port()) + "/onvif/ptz_service";
+  auto post = [&](const std::string& body, const std::string& content_type) {
+    onvif::HttpRequest r;
+    r.url = ptz;
+    r.body = body;
+    r.content_type = content_type;
+    r.timeout_ms = 2000;
+    auto a = http.Post(r);
+    EXPECT_TRUE(a) << a.error().ToString();
+    return a ? a->status : 0;
+  };
+  auto token = onvif::MakeUsernameToken("admin", "secret", std::time(nullptr));
+  ASSERT_TRUE(token);
+  const onvif::SoapRequest good = onvif::GetStatusRequest(*token, "profile_ptz");
+  EXPECT_EQ(post(good.envelope, good.ContentType()), 200);
+  EXPECT_TRUE(server.violations().empty());
+  EXPECT_EQ(server.requests().back().auth, "ws-security");
+
+  // The same token again: a replay.
+  EXPECT_EQ(post(good.envelope, good.ContentType()), 400);
+  ASSERT_EQ(server.violations().size(), 1u);
+  EXPECT_THAT(server.violations().back(), HasSubstr("replay"));
+
+  // SOAP 1.1's namespace.
+  auto fresh = [&] { return onvif::GetStatusRequest(*onvif::MakeUsernameToken("admin", "secret", std::time(nullptr)), "profile_ptz"); };
+  std::string soap11 = fresh().envelope;
+  soap11.replace(soap11.find("http://www.w3.org/2003/05/soap-envelope"), 39, "http://schemas.xmlsoap.org/soap/envelope/");
+  EXPECT_EQ(post(soap11, good.ContentType()), 400);
+  EXPECT_THAT(server.violations().back(), HasSubstr("not a SOAP 1.2 Envelope"));
+
+  // An action that names another operation; a SOAP 1.1 content type.
+  const onvif::SoapRequest r = fresh();
+  EXPECT_EQ(post(r.envelope, "application/soap+xml; action=\"http://www.onvif.org/ver20/ptz/wsdl/Stop\""), 400);
+  EXPECT_THAT(server.violations().back(), HasSubstr("does not name the body's"));
+  EXPECT_EQ(post(fresh().envelope, "text/xml"), 415);
+  EXPECT_EQ(server.violations().size(), 4u);
+
+  // A digest computed for another Created: well formed, but not authenticated.
+  auto t = *onvif::MakeUsernameToken("admin", "secret", std::time(nullptr));
+  t.created = onvif::FormatUtc(std::time(nullptr) - 1);
+  const onvif::SoapRequest tampered = onvif::GetStatusRequest(t, "profile_ptz");
+  EXPECT_EQ(post(tampered.envelope, tampered.ContentType()), 400);
+  EXPECT_EQ(server.requests().back().auth, "none");
+  EXPECT_THAT(server.requests().back().problem, HasSubstr("not authorized"));
+  EXPECT_EQ(server.violations().size(), 4u) << "a wrong password is not the client's protocol error";
+  server.Stop();
+}
+
 TEST(OnvifSpecTest, TheTableDeclaresTheDriverAndItsOptions) {
   const PtzDriverSpec* spec = FindPtzDriver("onvif");
   ASSERT_NE(spec, nullptr);

@@ -131,6 +131,7 @@ TEST(DriverMakers, BuildWithoutOpening) {
                   {"tilt_node", {OptionValue(int64_t{6})}},
                   {"pan_counts_per_deg", {OptionValue(100.0)}},
                   {"tilt_counts_per_deg", {OptionValue(100.0)}}}},
+      {"onvif", {{"url", {OptionValue(std::string("http://127.0.0.1:1/onvif/device_service"))}}}},
   };
   for (const auto* spec : PtzDriverTable()) {
     ASSERT_TRUE(minimal.count(spec->name)) << "add a case for driver " << spec->name;
