@@ -282,6 +282,14 @@ Result<FrameRenderer> FrameRenderer::Create(const SceneOptions& options) {
       r.sky_ = std::make_shared<const ProceduralSky>(options.seed, options.sky_cache_bytes);
     }
   }
+  if (options.flat_sky.enabled) {
+    const FlatSky& fs = options.flat_sky;
+    if (!std::isfinite(fs.horizon_elevation_deg) || !std::isfinite(fs.grey_at_horizon) || !std::isfinite(fs.grey_at_zenith))
+      return MakeError(Errc::kNonFinite, "flat sky: non-finite value");
+    if (!(fs.horizon_elevation_deg > -90.0 && fs.horizon_elevation_deg < 90.0))
+      return MakeError(Errc::kInvalidArgument, "flat sky: horizon_elevation_deg must be in (-90, 90)");
+  }
+  r.flat_sky_ = options.flat_sky;
   for (size_t i = 0; i < options.planes.size(); ++i) {
     const TexturedPlane& p = options.planes[i];
     const std::string name = "plane " + std::to_string(i);
@@ -294,7 +302,9 @@ Result<FrameRenderer> FrameRenderer::Create(const SceneOptions& options) {
       return MakeError(Errc::kInvalidArgument, name + ": half sizes must be positive");
     cv::Mat tex;
     if (p.texture.empty()) {
-      tex = MakeProceduralTexture(512, 512, MixSeed(p.texture_seed, i), false);
+      if (p.texture_size < 32 || p.texture_size > 4096)
+        return MakeError(Errc::kInvalidArgument, name + ": texture_size must be in [32, 4096]");
+      tex = MakeProceduralTexture(p.texture_size, p.texture_size, MixSeed(p.texture_seed, i), false);
     } else {
       auto grey = ToGrey8(p.texture, name + " texture");
       if (!grey) return std::unexpected(grey.error());
@@ -350,6 +360,11 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
   if (spec.noise_sigma < 0.0) return MakeError(Errc::kInvalidArgument, "noise_sigma must be >= 0");
   if (spec.jpeg_quality < 0 || spec.jpeg_quality > 100)
     return MakeError(Errc::kInvalidArgument, "jpeg_quality must be in 0..100");
+  if (!std::isfinite(spec.exposure_ev) || !std::isfinite(spec.vignetting))
+    return MakeError(Errc::kNonFinite, "frame spec has a non-finite value");
+  if (std::abs(spec.exposure_ev) > 10.0) return MakeError(Errc::kInvalidArgument, "exposure_ev must be in [-10, 10]");
+  if (!(spec.vignetting >= 0.0 && spec.vignetting < 1.0))
+    return MakeError(Errc::kInvalidArgument, "vignetting must be in [0, 1)");
 
   const int s = spec.supersample;
   const Eigen::Matrix3d ref_from_cam = OrientationFromPanTiltRollDeg(spec.angles);
@@ -404,7 +419,9 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
   };
 
   cv::Mat samples(sh, sw, CV_32F);
-  cv::Mat kind(sh, sw, CV_8U);  // 0 panorama, 1 plane, 2 mover
+  cv::Mat kind(sh, sw, CV_8U);  // 0 panorama, 1 plane, 2 mover, 3 flat sky
+  const bool flat_sky = flat_sky_.enabled;
+  const double sin_horizon = std::sin(flat_sky_.horizon_elevation_deg * kPi / 180.0);
   std::vector<Eigen::Vector3d> row_a, row_b;
   if (auto ok = compute_row(0, &row_a); !ok) return std::unexpected(ok.error());
   std::vector<double> pano_x_a(static_cast<size_t>(sw) + 1), pano_y_a(pano_x_a.size());
@@ -413,6 +430,7 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
     PanoramaCoords(row_a[static_cast<size_t>(i)], pano_w, pano_h, &pano_x_a[static_cast<size_t>(i)], &pano_y_a[static_cast<size_t>(i)]);
   long num_mover = 0;
   long num_plane = 0;
+  long num_sky = 0;
   for (int j = 0; j < sh; ++j) {
     if (auto ok = compute_row(j + 1, &row_b); !ok) return std::unexpected(ok.error());
     for (int i = 0; i <= sw; ++i)
@@ -460,6 +478,17 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
         ++num_mover;
         continue;
       }
+      if (flat_sky) {
+        const double sin_elevation = -d.y();  // d is unit
+        if (sin_elevation > sin_horizon) {
+          // Linear in the sine of the elevation from the horizon to the zenith: smooth, no texture.
+          const double t = (sin_elevation - sin_horizon) / std::max(1e-9, 1.0 - sin_horizon);
+          out[i] = static_cast<float>((1.0 - t) * flat_sky_.grey_at_horizon + t * flat_sky_.grey_at_zenith);
+          kind_row[i] = 3;
+          ++num_sky;
+          continue;
+        }
+      }
       const double fp = Footprint(pano_x_a[ii], pano_y_a[ii], pano_x_a[ii + 1], pano_y_a[ii + 1],
                                   pano_x_b[ii], pano_y_b[ii], pano_w);
       out[i] = sky_sampler ? SampleSky(*sky_sampler, pano_x_a[ii], pano_y_a[ii], fp, s)
@@ -494,6 +523,24 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
     }
   }
 
+  if (spec.exposure_ev != 0.0 || spec.vignetting != 0.0) {
+    constexpr double kGamma = 2.2;
+    const double gain = std::exp2(spec.exposure_ev);
+    const double r_max2 = std::max({std::pow(k.cx, 2) + std::pow(k.cy, 2),
+                                    std::pow(size.width - k.cx, 2) + std::pow(k.cy, 2),
+                                    std::pow(k.cx, 2) + std::pow(size.height - k.cy, 2),
+                                    std::pow(size.width - k.cx, 2) + std::pow(size.height - k.cy, 2)});
+    for (int r = 0; r < size.height; ++r) {
+      float* row = radiance.ptr<float>(r);
+      for (int c = 0; c < size.width; ++c) {
+        const double r2 = std::pow(c + 0.5 - k.cx, 2) + std::pow(r + 0.5 - k.cy, 2);
+        const double v = 1.0 - spec.vignetting * r2 / r_max2;
+        const double linear = std::pow(std::max(0.0, static_cast<double>(row[c])) / 255.0, kGamma) * gain * v;
+        row[c] = static_cast<float>(255.0 * std::pow(std::min(1.0, linear), 1.0 / kGamma));
+      }
+    }
+  }
+
   cv::Mat noisy = radiance.clone();
   if (spec.noise_sigma > 0.0) {
     cv::RNG rng(MixSeed(spec.noise_seed, static_cast<uint64_t>(spec.frame_index) + 0x5EED));
@@ -525,6 +572,9 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
   const double total = static_cast<double>(sw) * sh;
   t.mover_fraction = num_mover / total;
   t.plane_fraction = num_plane / total;
+  t.sky_fraction = num_sky / total;
+  t.exposure_ev = spec.exposure_ev;
+  t.vignetting = spec.vignetting;
   return frame;
 }
 

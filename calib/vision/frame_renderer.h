@@ -7,7 +7,9 @@
 // procedural sky of procedural_sky.h, with detail down to any footprint; or any grey image given), optional textured planes at finite
 // depth (parallax when the camera centre is offset from the rotation axes) and optional moving
 // textured discs at infinity whose position depends on the frame index (outliers for the robust
-// estimators).
+// estimators), an optional flat sky above a horizon (a smooth gradient without texture, the
+// large textureless area of outdoor views) and per-frame exposure and vignetting (applied in
+// linear light, so an exposure step clips as a camera's does).
 //
 // Geometry, exactly: a pixel's sample point (u, v) in the project's convention (origin at the
 // top-left pixel corner, so pixel (col, row) has its centre at (col + 0.5, row + 0.5)) has the ray
@@ -46,6 +48,7 @@ struct TexturedPlane {
   double half_height_m = 1.0;
   cv::Mat texture;  // CV_8UC1; empty: a procedural texture drawn from texture_seed
   uint64_t texture_seed = 11;
+  int texture_size = 512;  // side of the procedural texture, texels, in [32, 4096]
 };
 
 // A textured disc at infinity (in front of the panorama, behind every plane). At frame index k its
@@ -60,6 +63,16 @@ struct MovingObject {
   // per pixel as the background it hides.
   cv::Mat texture;
   uint64_t texture_seed = 23;
+};
+
+// Directions above the horizon show a smooth vertical gradient instead of the panorama: no
+// texture at any scale (planes and movers still cover it). Elevation is asin(-y / |d|) in the
+// reference frame (y points down), so a positive horizon_elevation_deg lifts the horizon.
+struct FlatSky {
+  bool enabled = false;
+  double horizon_elevation_deg = 0.0;
+  float grey_at_horizon = 205.0f;  // grey levels, before exposure
+  float grey_at_zenith = 165.0f;
 };
 
 struct SceneOptions {
@@ -79,6 +92,7 @@ struct SceneOptions {
   bool stored_procedural_panorama = false;
   std::vector<TexturedPlane> planes;
   std::vector<MovingObject> movers;
+  FlatSky flat_sky;  // off by default
 };
 
 struct FrameSpec {
@@ -94,6 +108,14 @@ struct FrameSpec {
   uint64_t noise_seed = 0;         // noise stream: mixed with frame_index
   int jpeg_quality = 0;            // 0: none; 1..100: encode and decode the frame as JPEG
   bool keep_radiance = false;      // also return the noise-free float image (tests)
+  // Exposure and vignetting, both off (0) by default, in which case the frame is the scene's
+  // grey exactly. Otherwise the scene grey g in [0, 255] is taken as display-encoded with a 2.2
+  // gamma, and the pixel becomes 255 * min(1, (g / 255)^2.2 * 2^exposure_ev * v(r))^(1 / 2.2)
+  // before noise and rounding, with the vignetting factor v(r) = 1 - vignetting * (r / r_max)^2,
+  // r the distance from the principal point and r_max that of the farthest image corner
+  // (vignetting in [0, 1): the light lost at that corner).
+  double exposure_ev = 0.0;
+  double vignetting = 0.0;
 };
 
 // Everything a test or a solver needs to know about a rendered frame.
@@ -110,6 +132,9 @@ struct FrameGroundTruth {
   int jpeg_quality = 0;
   double mover_fraction = 0.0;  // fraction of the frame's pixels showing a moving object
   double plane_fraction = 0.0;  // fraction of the frame's pixels showing a plane
+  double sky_fraction = 0.0;    // fraction of the frame's pixels showing the flat sky
+  double exposure_ev = 0.0;
+  double vignetting = 0.0;
 };
 
 struct RenderedFrame {
@@ -130,12 +155,14 @@ cv::Mat MakeProceduralTexture(int width, int height, uint64_t seed, bool wrap_x)
 class FrameRenderer {
  public:
   // Builds the textures and their mip pyramids. Errors: kInvalidArgument (panorama_width not a
-  // multiple of 64 in [256, 16384], a plane with non-orthonormal axes or non-positive size, a mover with a radius
+  // multiple of 64 in [256, 16384], a plane with non-orthonormal axes, non-positive size or a
+  // procedural texture_size outside [32, 4096], a mover with a radius
   // outside (0, pi/2) or a zero direction, a texture that is not 8-bit), kNonFinite.
   static Result<FrameRenderer> Create(const SceneOptions& options);
 
   // Errors: kInvalidArgument (size not in [8, 8192], supersample not in 1..8, fx or fy <= 0,
-  // noise < 0, jpeg_quality outside 0..100), kNonFinite, kNotInvertible (the distortion model
+  // noise < 0, jpeg_quality outside 0..100, exposure_ev outside [-10, 10], vignetting outside
+  // [0, 1)), kNonFinite, kNotInvertible (the distortion model
   // folds over within the image), and whatever RadialUndistorter reports.
   Result<RenderedFrame> Render(const FrameSpec& spec) const;
 
@@ -167,6 +194,7 @@ class FrameRenderer {
   int nominal_panorama_width_ = 0;
   std::vector<PlaneData> planes_;
   std::vector<MoverData> movers_;
+  FlatSky flat_sky_;
 };
 
 }  // namespace ptzcal::calib::vision

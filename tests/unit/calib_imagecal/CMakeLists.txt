@@ -11,3 +11,9 @@ ptzcal_add_test(calib_imagecal_test
   DEPS ptzcal_calib_imagecal ptzcal_test_support
   LABELS slow
   TIMEOUT 300)
+# Renders with parallax (camera centre off the rotation centre, a scene at 3-50 m), movers,
+# exposure steps and a large flat sky.
+ptzcal_add_test(calib_imagecal_difficult_sets_test
+  SRCS difficult_sets_test.cpp
+  DEPS ptzcal_calib_imagecal ptzcal_test_support
+  TIMEOUT 300)
