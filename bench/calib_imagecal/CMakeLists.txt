@@ -3,3 +3,7 @@
 ptzcal_add_benchmark(calib_imagecal_harness HARNESS
   SRCS imagecal_harness.cpp
   DEPS ptzcal_calib_imagecal opencv_stitching)
+# Whether the image path's reported standard deviations match its errors over many renders.
+ptzcal_add_benchmark(calib_imagecal_consistency HARNESS
+  SRCS consistency_bench.cpp
+  DEPS ptzcal_calib_imagecal)

@@ -447,3 +447,84 @@ TEST(VisionRendererPlanes, OffsetCentreProducesParallax) {
 
 }  // namespace
 }  // namespace ptzcal::calib::vision
+
+namespace ptzcal::calib::vision {
+namespace {
+
+// Exposure and vignetting act in linear light on the scene's grey: +1 EV doubles (g / 255)^2.2
+// (clipping at white), and the vignetting factor is 1 - v (r / r_max)^2 from the principal point.
+TEST(VisionRendererExposure, ExposureAndVignettingFollowTheirLinearLightModel) {
+  SceneOptions so;
+  so.panorama_width = 1024;
+  auto r = FrameRenderer::Create(so);
+  ASSERT_TRUE(r.has_value());
+  FrameSpec s;
+  s.image_size = {200, 150};
+  s.intrinsics = Intrinsics::SquarePixels(300.0, 90.0, 80.0);
+  s.keep_radiance = true;
+  auto base = r->Render(s);
+  s.exposure_ev = 1.0;
+  s.vignetting = 0.4;
+  auto bright = r->Render(s);
+  ASSERT_TRUE(base && bright);
+  EXPECT_EQ(bright->truth.exposure_ev, 1.0);
+  double worst = 0.0;
+  int clipped = 0;
+  const double r_max2 = std::pow(200.0 - 90.0, 2) + std::pow(150.0 - 80.0, 2);
+  for (int y = 0; y < 150; ++y)
+    for (int x = 0; x < 200; ++x) {
+      const double g = base->radiance.at<float>(y, x);
+      const double v = 1.0 - 0.4 * (std::pow(x + 0.5 - 90.0, 2) + std::pow(y + 0.5 - 80.0, 2)) / r_max2;
+      const double want = 255.0 * std::pow(std::min(1.0, std::pow(g / 255.0, 2.2) * 2.0 * v), 1.0 / 2.2);
+      worst = std::max(worst, std::abs(bright->radiance.at<float>(y, x) - want));
+      clipped += want >= 255.0;
+    }
+  EXPECT_LT(worst, 1e-3);
+  // The model is what is checked above; this says the test exercised clipping and darkening.
+  EXPECT_GT(clipped, 0);
+  // At the far corner the vignetting takes 40% of the light (at 0 EV): 0.6^(1/2.2) of the grey.
+  s.exposure_ev = 0.0;
+  auto vignetted = r->Render(s);
+  ASSERT_TRUE(vignetted);
+  const double g = base->radiance.at<float>(149, 199);
+  const double rr = (std::pow(199.5 - 90.0, 2) + std::pow(149.5 - 80.0, 2)) / r_max2;
+  EXPECT_NEAR(vignetted->radiance.at<float>(149, 199), g * std::pow(1.0 - 0.4 * rr, 1.0 / 2.2), 1e-3);
+  s.vignetting = 1.0;
+  EXPECT_EQ(r->Render(s).error().code, Errc::kInvalidArgument);
+  s.vignetting = 0.0;
+  s.exposure_ev = 11.0;
+  EXPECT_EQ(r->Render(s).error().code, Errc::kInvalidArgument);
+}
+
+// The flat sky: above the horizon a smooth gradient (no texture at all), below it the panorama
+// unchanged; the fraction is reported.
+TEST(VisionRendererFlatSky, AboveTheHorizonIsTexturelessAndBelowUnchanged) {
+  SceneOptions so;
+  so.panorama_width = 1024;
+  auto plain = FrameRenderer::Create(so);
+  so.flat_sky.enabled = true;
+  so.flat_sky.horizon_elevation_deg = 0.0;
+  auto sky = FrameRenderer::Create(so);
+  ASSERT_TRUE(plain && sky);
+  FrameSpec s;
+  s.image_size = {240, 180};
+  s.intrinsics = Intrinsics::SquarePixels(400.0, 120.0, 90.0);  // horizon at row 90 for tilt 0
+  auto a = plain->Render(s);
+  auto b = sky->Render(s);
+  ASSERT_TRUE(a && b);
+  EXPECT_NEAR(b->truth.sky_fraction, 0.5, 0.01);
+  EXPECT_EQ(a->truth.sky_fraction, 0.0);
+  // Rows well below the horizon are identical; rows well above have no texture: neighbouring
+  // pixels differ by at most the gradient's step (1 grey level with rounding).
+  EXPECT_EQ(cv::norm(a->grey.rowRange(95, 180), b->grey.rowRange(95, 180), cv::NORM_INF), 0.0);
+  cv::Mat top = b->grey.rowRange(0, 85);
+  cv::Mat dx;
+  cv::absdiff(top.colRange(1, top.cols), top.colRange(0, top.cols - 1), dx);
+  EXPECT_LE(cv::norm(dx, cv::NORM_INF), 1.0);
+  EXPECT_GT(cv::norm(a->grey.rowRange(0, 85), top, cv::NORM_INF), 10.0);
+  so.flat_sky.horizon_elevation_deg = 95.0;
+  EXPECT_EQ(FrameRenderer::Create(so).error().code, Errc::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace ptzcal::calib::vision
