@@ -470,7 +470,8 @@ TEST(VisionRendererExposure, ExposureAndVignettingFollowTheirLinearLightModel) {
   EXPECT_EQ(bright->truth.exposure_ev, 1.0);
   double worst = 0.0;
   int clipped = 0;
-  const double r_max2 = std::pow(200.0 - 90.0, 2) + std::pow(150.0 - 80.0, 2);
+  // The farthest corner from (90, 80) is the top right one.
+  const double r_max2 = std::pow(200.0 - 90.0, 2) + std::pow(80.0, 2);
   for (int y = 0; y < 150; ++y)
     for (int x = 0; x < 200; ++x) {
       const double g = base->radiance.at<float>(y, x);
