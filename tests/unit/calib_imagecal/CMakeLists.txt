@@ -12,8 +12,11 @@ ptzcal_add_test(calib_imagecal_test
   LABELS slow
   TIMEOUT 300)
 # Renders with parallax (camera centre off the rotation centre, a scene at 3-50 m), movers,
-# exposure steps and a large flat sky.
+# exposure steps and a large flat sky; hardware angles in the image path. Four 9-frame solves
+# and a fifth rendered set (64 s for the movers' set and 440 s for the angles' three solves on
+# the shared machine at a load of 17; a fraction of that idle).
 ptzcal_add_test(calib_imagecal_difficult_sets_test
   SRCS difficult_sets_test.cpp
   DEPS ptzcal_calib_imagecal ptzcal_test_support
-  TIMEOUT 300)
+  LABELS slow
+  TIMEOUT 900)

@@ -151,6 +151,8 @@ TEST(ImageSelfCalHardwareAngles, DisagreeingAnglesAreNamedFrameByFrame) {
     ASSERT_TRUE(clean.has_value()) << clean.error().message;
     ASSERT_TRUE(clean->result.ok) << clean->result.error;
     EXPECT_TRUE(hardware_warnings(*clean).empty());
+    ASSERT_TRUE(clean->bundle.has_value());
+    std::printf("focal error with the right angles: %.3f%%\n", 100.0 * (clean->bundle->intrinsics[0].fx / s.intrinsics.fx - 1.0));
   }
   // Without priors (the CLI's default) and with the daemon's priors on the angles.
   for (const bool priors : {false, true}) {
@@ -187,8 +189,7 @@ TEST(ImageSelfCalHardwareAngles, DisagreeingAnglesAreNamedFrameByFrame) {
       EXPECT_FALSE(named(frames[k].id, "pan_deg")) << frames[k].id;
       EXPECT_FALSE(named(frames[k].id, "tilt_deg")) << frames[k].id;
     }
-    // Not asserted, a known defect (docs/imagecal.md): the wrong angles still pull the focal
-    // length (measured 1.4% off, against 0.0x% with the right angles).
+    // Not asserted (docs/imagecal.md): measured 1.4% off with the wrong angles.
     ASSERT_TRUE(r->bundle.has_value());
     std::printf("focal error with the wrong angles: %.3f%%\n", 100.0 * (r->bundle->intrinsics[0].fx / s.intrinsics.fx - 1.0));
   }
