@@ -28,7 +28,7 @@ _ptzcal() {
         --detector) COMPREPLY=($(compgen -W "sift orb akaze" -- "$cur")); return ;;
         --robust) COMPREPLY=($(compgen -W "lmeds magsac" -- "$cur")); return ;;
         --loss) COMPREPLY=($(compgen -W "none huber: cauchy:" -- "$cur")); return ;;
-        --driver) COMPREPLY=($(compgen -W "pelco-d visca visca-ip uvc cia402" -- "$cur")); return ;;
+        --driver) COMPREPLY=($(compgen -W "pelco-d visca visca-ip uvc cia402 onvif" -- "$cur")); return ;;
         --simulate) COMPREPLY=($(compgen -W "pelco-d visca" -- "$cur")); return ;;
         --rs485) COMPREPLY=($(compgen -W "off kernel echo auto" -- "$cur")); return ;;
     esac
@@ -54,7 +54,9 @@ _ptzcal() {
                 COMPREPLY=($(compgen -W "--driver --simulate --device --baud --framing --address --model
                     --rs485 --deadman-ms --one-way --host --port --speed --timeout-ms --no-wait
                     --duration-ms --zoom-raw --pan-min --pan-max --tilt-min --tilt-max --zoom-min
-                    --zoom-max --max-continuous-ms --help" -- "$cur"))
+                    --zoom-max --max-continuous-ms --url --username --password --password-file --profile
+                    --pan-range-deg --tilt-range-deg --invert-pan --invert-tilt --max-pan-speed-dps
+                    --max-tilt-speed-dps --help" -- "$cur"))
             else
                 COMPREPLY=($(compgen -W "status move-abs move-rel move-cont stop home" -- "$cur"))
             fi

@@ -12,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -160,6 +161,80 @@ INSTANTIATE_TEST_SUITE_P(Drivers, DaemonDriverTest,
                              if (c == '-') c = '_';
                            return n;
                          });
+
+// The ONVIF path's failures through the daemon: soft limits refuse before anything is sent, a
+// stalled camera and a SOAP fault are device-errors within the driver's timeout_ms, and a wrong
+// password is reported as an authentication failure in status.device_error.
+TEST(DaemonOnvif, LimitsStallsFaultsAndAWrongPassword) {
+  sim_ip::SimulatedHead head;
+  sim_ip::OnvifSimServer camera(head);
+  ASSERT_TRUE(camera.Start());
+  const std::string dir = MakeTempDir("ptzcal-onvif-");
+  auto config = [&](const std::string& password) {
+    return "[ptz]\ndriver = \"onvif\"\nurl = " + Quoted(camera.device_url()) +
+           "\nusername = \"admin\"\npassword = " + Quoted(password) +
+           "\ntimeout_ms = 300\npan_range_deg = [-170, 170]\ntilt_range_deg = [-30, 90]\n"
+           "[frames]\nsource = \"v4l2\"\ndevice = \"/dev/video0\"\n[limits]\npan_min_deg = -40.0\n"
+           "pan_max_deg = 40.0\n";
+  };
+  std::filesystem::create_directories(dir + "/ok");
+  std::filesystem::create_directories(dir + "/bad");
+  {
+    DaemonProcess daemon(dir + "/ok", config("secret"), PtzcaldFakesPath());
+    ASSERT_TRUE(daemon.Start()) << daemon.log();
+    JsonClient client;
+    ASSERT_TRUE(client.Connect(daemon.socket_path()));
+    auto moved = client.Call({{"command", "move"}, {"pan_deg", 20.0}, {"tilt_deg", 0.0}, {"wait", true}}, 30000);
+    ASSERT_TRUE(moved && (*moved)["class"] == "REPLY") << (moved ? moved->dump() : "") << daemon.log();
+    EXPECT_NEAR(head.State().pan_deg, 20.0, 1e-6);
+
+    camera.ClearLog();
+    auto refused = client.Call({{"command", "move"}, {"pan_deg", 45.0}, {"tilt_deg", 0.0}});
+    ASSERT_TRUE(refused);
+    EXPECT_EQ((*refused)["code"], "out-of-limits") << refused->dump();
+    for (const auto& r : camera.requests()) EXPECT_NE(r.action, "AbsoluteMove") << "a refused move reached the camera";
+
+    sim_ip::OnvifSimFaults stall;
+    stall.stall_next = 1;
+    stall.stall_ms = 10000;
+    camera.SetFaults(stall);
+    const auto t0 = std::chrono::steady_clock::now();
+    auto stalled = client.Call({{"command", "move"}, {"pan_deg", 10.0}, {"tilt_deg", 0.0}}, 20000);
+    const auto took = std::chrono::steady_clock::now() - t0;
+    ASSERT_TRUE(stalled);
+    EXPECT_EQ((*stalled)["code"], "device-error") << stalled->dump();
+    EXPECT_LT(took, std::chrono::milliseconds(3000));
+
+    sim_ip::OnvifSimFaults fault;
+    fault.soap_fault_next = 1;
+    fault.fault_reason = "the head is parked";
+    camera.SetFaults(fault);
+    auto faulted = client.Call({{"command", "move"}, {"pan_deg", 10.0}, {"tilt_deg", 0.0}}, 20000);
+    ASSERT_TRUE(faulted);
+    EXPECT_EQ((*faulted)["code"], "device-error") << faulted->dump();
+    EXPECT_NE((*faulted)["message"].get<std::string>().find("the head is parked"), std::string::npos)
+        << faulted->dump();
+    EXPECT_TRUE(daemon.Stop()) << daemon.log();
+  }
+  {
+    DaemonProcess daemon(dir + "/bad", config("wrong"), PtzcaldFakesPath());
+    ASSERT_TRUE(daemon.Start()) << daemon.log();
+    JsonClient client;
+    ASSERT_TRUE(client.Connect(daemon.socket_path()));
+    std::string error;
+    for (int i = 0; i < 200 && error.empty(); ++i) {
+      auto s = client.Call({{"command", "status"}});
+      ASSERT_TRUE(s && (*s)["class"] == "REPLY");
+      error = (*s)["device_error"].get<std::string>();
+      if (error.empty()) usleep(25000);
+    }
+    EXPECT_NE(error.find("authentication failed"), std::string::npos) << error;
+    EXPECT_TRUE(daemon.Stop()) << daemon.log();
+  }
+  EXPECT_TRUE(camera.violations().empty()) << camera.violations().front();
+  camera.Stop();
+  std::filesystem::remove_all(dir);
+}
 
 struct Absent {
   const char* name;
