@@ -133,8 +133,10 @@ TEST(ImageSelfCalHardwareAngles, DisagreeingAnglesAreNamedFrameByFrame) {
   so.seed = 47;
   auto set = RenderSyntheticSet(so);
   ASSERT_TRUE(set.has_value()) << set.error().message;
-  // The head's reference pose is not (0, 0): hardware angles are absolute, the truth relative.
-  const double pan0 = 30.0, tilt0 = -5.0;
+  // The head's reference pose is not at pan 0: hardware angles are absolute, the truth relative
+  // to the reference. (Pan only: the renders put the reference at tilt 0, and a head at another
+  // tilt would not see these views at tilt0 + t, as tilt turns about an axis that pans.)
+  const double pan0 = 30.0, tilt0 = 0.0;
   std::vector<ImageFrame> frames = set->frames;
   for (size_t k = 0; k < frames.size(); ++k) {
     frames[k].pan_deg = pan0 + set->truth[k].angles.pan_deg;
@@ -152,7 +154,7 @@ TEST(ImageSelfCalHardwareAngles, DisagreeingAnglesAreNamedFrameByFrame) {
     ASSERT_TRUE(clean->result.ok) << clean->result.error;
     EXPECT_TRUE(hardware_warnings(*clean).empty());
     ASSERT_TRUE(clean->bundle.has_value());
-    std::printf("focal error with the right angles: %.3f%%\n", 100.0 * (clean->bundle->intrinsics[0].fx / s.intrinsics.fx - 1.0));
+    EXPECT_LT(std::abs(clean->bundle->intrinsics[0].fx / s.intrinsics.fx - 1.0), 0.005);
   }
   // Without priors (the CLI's default) and with the daemon's priors on the angles.
   for (const bool priors : {false, true}) {
@@ -189,9 +191,10 @@ TEST(ImageSelfCalHardwareAngles, DisagreeingAnglesAreNamedFrameByFrame) {
       EXPECT_FALSE(named(frames[k].id, "pan_deg")) << frames[k].id;
       EXPECT_FALSE(named(frames[k].id, "tilt_deg")) << frames[k].id;
     }
-    // Not asserted (docs/imagecal.md): measured 1.4% off with the wrong angles.
+    // The images, not the wrong angles, decide the solution.
     ASSERT_TRUE(r->bundle.has_value());
     std::printf("focal error with the wrong angles: %.3f%%\n", 100.0 * (r->bundle->intrinsics[0].fx / s.intrinsics.fx - 1.0));
+    EXPECT_LT(std::abs(r->bundle->intrinsics[0].fx / s.intrinsics.fx - 1.0), 0.005);
   }
 }
 
