@@ -332,7 +332,9 @@ drivers::Result<void> OnvifSimServer::Start() {
       MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_THREAD_PER_CONNECTION, options_.port, nullptr,
       nullptr, &OnvifSimCallbacks::Access, this, MHD_OPTION_SOCK_ADDR, reinterpret_cast<sockaddr*>(&addr),
       MHD_OPTION_NOTIFY_COMPLETED, &OnvifSimCallbacks::Completed, this, MHD_OPTION_DIGEST_AUTH_RANDOM,
-      digest_random_.size(), digest_random_.data(), MHD_OPTION_NONCE_NC_SIZE, 1024u, MHD_OPTION_END);
+      digest_random_.size(), digest_random_.data(), MHD_OPTION_NONCE_NC_SIZE, 1024u,
+      // A client gone without closing its kept-alive connection frees its thread after a minute.
+      MHD_OPTION_CONNECTION_TIMEOUT, 60u, MHD_OPTION_END);
   if (!daemon_)
     return drivers::MakeError(drivers::Errc::kIo, "cannot start the ONVIF simulator's HTTP server on " +
                                                       options_.bind_address + ":" + std::to_string(options_.port));
