@@ -192,8 +192,10 @@ TEST_P(DaemonTest, HalfClosedClientGetsEveryOwedReply) {
 
 // A NUL byte ends nothing: the whole line is bad-json and the head does not move.
 TEST_P(DaemonTest, ALineWithANulByteIsBadJsonAndNothingMoves) {
+  // One literal with the NUL inside (GCC 12 at -O3 reports a false -Warray-bounds on
+  // `std::string&& + char`).
   using namespace std::string_literals;
-  ASSERT_TRUE(client_.SendRaw(R"({"command":"move","pan_deg":30,"wait":true})"s + '\0' + "junk\n"));
+  ASSERT_TRUE(client_.SendRaw(R"({"command":"move","pan_deg":30,"wait":true})" "\0" "junk\n"s));
   auto r = client_.Next();
   ASSERT_TRUE(r);
   EXPECT_EQ((*r)["code"], "bad-json") << r->dump();
