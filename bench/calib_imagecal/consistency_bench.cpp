@@ -3,7 +3,8 @@
 // sd gives a ratio of mean ~0 and sd ~1 (target: sd in [0.75, 1.33]). The true principal points
 // are drawn from the principal-point prior the bundle uses (centred on the image centre, sigma
 // 3% of the image diagonal), so the prior's share of the reported sd is part of what is tested.
-// Prints a table. Options: --sets N (default 30), --seed S, --noise SIGMA (grey levels, 1.5).
+// Prints a table. Options: --sets N (default 30), --seed S, --noise SIGMA (grey levels, 1.5),
+// --robust-covariance (the bundle's sandwich covariance instead of the Gauss-Newton one).
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -40,12 +41,14 @@ int main(int argc, char** argv) {
   int sets = 30;
   uint64_t seed = 20261217;
   double noise = 1.5;
+  bool robust_covariance = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--sets") && i + 1 < argc) sets = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
     else if (!std::strcmp(argv[i], "--noise") && i + 1 < argc) noise = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--robust-covariance")) robust_covariance = true;
     else {
-      std::fprintf(stderr, "usage: %s [--sets N] [--seed S] [--noise SIGMA]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--sets N] [--seed S] [--noise SIGMA] [--robust-covariance]\n", argv[0]);
       return 2;
     }
   }
@@ -74,7 +77,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "set %d: %s\n", set, rendered.error().message.c_str());
       return 1;
     }
-    auto r = SelfCalibrateFromImages(rendered->frames, ImageSelfCalOptions{});
+    ImageSelfCalOptions options;
+    options.solve.robust_covariance = robust_covariance;
+    auto r = SelfCalibrateFromImages(rendered->frames, options);
     if (!r || !r->result.ok || !r->result.converged || !r->bundle || r->bundle->stddev.empty()) {
       std::printf("set %d: failed (%s)\n", set, r ? r->result.error.c_str() : r.error().message.c_str());
       ++failed;
@@ -95,8 +100,8 @@ int main(int argc, char** argv) {
                 s.intrinsics.cy, k.cy - s.intrinsics.cy, *sd.cy);
     std::fflush(stdout);
   }
-  std::printf("\n%d sets (%d failed), %dx%d, noise %.2f, principal points drawn from the prior (sigma %.1f px)\n\n",
-              sets, failed, size.width, size.height, noise, pp_sigma);
+  std::printf("\n%d sets (%d failed), %dx%d, noise %.2f, principal points drawn from the prior (sigma %.1f px), %s covariance\n\n",
+              sets, failed, size.width, size.height, noise, pp_sigma, robust_covariance ? "sandwich" : "Gauss-Newton");
   std::printf("| parameter | n | mean of (est - truth) / sd | sd of (est - truth) / sd | target sd 0.75-1.33 |\n");
   std::printf("|---|---|---|---|---|\n");
   const std::pair<const char*, const Stats*> rows[] = {{"fx", &fx}, {"cx", &cx}, {"cy", &cy}};

@@ -731,7 +731,8 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
   for (const auto& b : other_blocks) eo.parameter_blocks.push_back(b.data);
   ceres::CRSMatrix jac;
   double cost = 0.0;
-  if (!pr.Evaluate(eo, &cost, nullptr, nullptr, &jac)) return;
+  std::vector<double> residuals;
+  if (!pr.Evaluate(eo, &cost, &residuals, nullptr, &jac)) return;
 
   const int nr = 2 * static_cast<int>(ray_blocks.size());
   int no = 0;
@@ -756,6 +757,12 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
   // Accumulate per ray a dense 2 x no block only over the columns it touches.
   std::vector<std::vector<int>> ray_cols(ray_blocks.size());
   std::vector<std::vector<Eigen::Vector2d>> ray_vals(ray_blocks.size());
+  // For the sandwich covariance: per ray, J_ray^T r and J_other^T r (on ray_cols), and the
+  // information of the rows that see no ray (the priors).
+  const bool sandwich = o_.robust_covariance && static_cast<int>(residuals.size()) == jac.num_rows;
+  std::vector<Eigen::Vector2d> ray_score(ray_blocks.size(), Eigen::Vector2d::Zero());
+  std::vector<std::vector<double>> other_score(ray_blocks.size());
+  Eigen::MatrixXd prior_info = Eigen::MatrixXd::Zero(sandwich ? no : 0, sandwich ? no : 0);
   for (int row = 0; row < jac.num_rows; ++row) {
     int ray = -1;
     Eigen::Vector2d ray_j = Eigen::Vector2d::Zero();
@@ -774,15 +781,23 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
     }
     if (ray >= 0) {
       a[ray] += ray_j * ray_j.transpose();
+      const double r = sandwich ? residuals[static_cast<size_t>(row)] : 0.0;
+      if (sandwich) ray_score[ray] += ray_j * r;
       for (const auto& [i, vi] : others) {
         auto& cols = ray_cols[ray];
         auto it = std::find(cols.begin(), cols.end(), i);
         if (it == cols.end()) {
           cols.push_back(i);
           ray_vals[ray].push_back(ray_j * vi);
+          if (sandwich) other_score[ray].push_back(vi * r);
         } else {
           ray_vals[ray][it - cols.begin()] += ray_j * vi;
+          if (sandwich) other_score[ray][it - cols.begin()] += vi * r;
         }
+      }
+    } else if (sandwich) {
+      for (const auto& [i, vi] : others) {
+        for (const auto& [j, vj] : others) prior_info(i, j) += vi * vj;
       }
     }
   }
@@ -830,8 +845,32 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
   for (int i = 0; i < no; ++i) {
     if (null_weight(i) > 1e-2) unobservable[i] = true;
   }
-  const Eigen::MatrixXd cov_n = v * inv_l.asDiagonal() * v.transpose();
-  const double s2 = res->residual_variance;
+  Eigen::MatrixXd cov_n = v * inv_l.asDiagonal() * v.transpose();
+  double s2 = res->residual_variance;
+  if (sandwich) {
+    // M: the tracks' marginalised scores g = J_o^T r - B^T A^-1 J_ray^T r, outer products summed,
+    // plus s^2 times the priors' information (a prior is information, not a measured residual).
+    Eigen::MatrixXd m = Eigen::MatrixXd::Zero(no, no);
+    for (size_t r = 0; r < ray_blocks.size(); ++r) {
+      const double det = a[r].determinant();
+      if (!(std::abs(det) > 1e-300)) continue;
+      const Eigen::Vector2d t = a[r].inverse() * ray_score[r];
+      const auto& cols = ray_cols[r];
+      std::vector<double> g(cols.size());
+      for (size_t i = 0; i < cols.size(); ++i) g[i] = other_score[r][i] - ray_vals[r][i].dot(t);
+      for (size_t i = 0; i < cols.size(); ++i)
+        for (size_t j = 0; j < cols.size(); ++j) m(cols[i], cols[j]) += g[i] * g[j];
+    }
+    // The fitted residuals are smaller than the errors by the parameters they fed (the rays
+    // most): the usual degrees-of-freedom factor n / (n - p), as in s^2.
+    const int dof = res->num_residuals - res->num_free_params;
+    if (dof > 0) m *= static_cast<double>(res->num_residuals) / dof;
+    m += s2 * prior_info;
+    // In the Jacobi-scaled coordinates of cov_n: cov_n (D^-1 M D^-1) cov_n, with s2 = 1.
+    const Eigen::MatrixXd mn = dinv.asDiagonal() * m * dinv.asDiagonal();
+    cov_n = cov_n * mn * cov_n;
+    s2 = 1.0;
+  }
   // Nearly degenerate motion (e.g. identical frames whose solved rotations differ by noise) leaves
   // a direction that is observable only through the noise: its deviation is absurd rather than
   // infinite. Such a parameter is reported unobservable, not as a huge number.

@@ -163,6 +163,12 @@ struct RotatingBundleOptions {
   double parameter_tolerance = 1e-12;
   int num_threads = 1;
   bool compute_uncertainty = true;
+  // The intrinsics' uncertainty from the sandwich (Huber-White) covariance S^-1 M S^-1 instead of
+  // the Gauss-Newton s^2 S^-1: S the information with the rays marginalised, M the sum over tracks
+  // of the outer products of each track's marginalised score J^T r (tracks are the independent
+  // units; the errors within one need not be independent or alike), plus the priors' own
+  // information times s^2. It does not assume every observation has the same noise.
+  bool robust_covariance = false;
   // Relative eigenvalue (of the Jacobi-scaled marginal information) below which a direction counts
   // as unobservable. A parameter is also reported unobservable when its deviation is absurd: above
   // 50% of the focal length (fx, fy, skew), above the image size (cx, cy), above 1 (a distortion

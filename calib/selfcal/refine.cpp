@@ -218,6 +218,7 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
   bo.function_tolerance = options.function_tolerance;
   bo.parameter_tolerance = options.parameter_tolerance;
   bo.num_threads = std::max(1, options.num_threads);
+  bo.robust_covariance = options.robust_covariance;
 
   auto solved = SolveRotatingBundle(bp, bo);
   if (!solved) return RefineFailure(p, m, solved.error().ToString());

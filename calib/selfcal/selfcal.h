@@ -94,6 +94,8 @@ struct Options {
   // auto only: report the best closed form and stop (the start the bundle would refine).
   bool stop_at_closed_form = false;
   // Ceres' stopping rules and threads for the bundle.
+  // The bundle's sandwich covariance (RotatingBundleOptions::robust_covariance).
+  bool robust_covariance = false;
   int max_iterations = 100;
   double function_tolerance = 1e-14;
   double parameter_tolerance = 1e-12;
