@@ -212,8 +212,11 @@ TEST_F(OnvifDriverTest, WithoutRangesTheCamerasDegreesSpaceIsUsedAndWithoutOneOp
   ASSERT_TRUE(d.WaitIdle(5000));
   EXPECT_NEAR(head_.State().pan_deg, -25.0, 1e-9);
   EXPECT_NEAR(head_.State().tilt_deg, 33.0, 1e-9);
-  auto p = d.Position();  // reported in the generic space, mapped by the camera's published span
-  ASSERT_TRUE(p);
+  // The camera reports its status in the generic space: read through the span of its degrees.
+  auto p = d.Position();
+  ASSERT_TRUE(p) << p.error().ToString();
+  EXPECT_NEAR(p->pan_deg, -25.0, 1e-6);
+  EXPECT_NEAR(p->tilt_deg, 33.0, 1e-6);
 
   server_->Stop();
   so.publish_degrees = false;
