@@ -286,4 +286,26 @@ struct PrincipalPointPriorCost {
   double weight_;
 };
 
+// The pure-zoom link between two zoom groups seen from one pose: x_to = c_to + s (x_from -
+// c_from) with s = fx_to / fx_from, whose fixed point (the zoom centre) was measured. Residual
+// ((c_to - z) - s (c_from - z)) * weight per axis: zero when the groups' principal points and focal
+// ratio agree with the measured zoom centre z.
+struct PrincipalPointLinkCost {
+  PrincipalPointLinkCost(const Eigen::Vector2d& zoom_centre, const Eigen::Vector2d& weight)
+      : centre_(zoom_centre), weight_(weight) {}
+  template <typename T>
+  bool operator()(const T* k_from, const T* k_to, T* residual) const {
+    const T s = k_to[0] / k_from[0];
+    residual[0] = ((k_to[3] - T(centre_.x())) - s * (k_from[3] - T(centre_.x()))) * T(weight_.x());
+    residual[1] = ((k_to[4] - T(centre_.y())) - s * (k_from[4] - T(centre_.y()))) * T(weight_.y());
+    return true;
+  }
+  static ceres::CostFunction* Create(const Eigen::Vector2d& zoom_centre, const Eigen::Vector2d& weight) {
+    return new ceres::AutoDiffCostFunction<PrincipalPointLinkCost, 2, 5, 5>(
+        new PrincipalPointLinkCost(zoom_centre, weight));
+  }
+  Eigen::Vector2d centre_;
+  Eigen::Vector2d weight_;
+};
+
 }  // namespace ptzcal::calib::bundle_internal

@@ -28,6 +28,7 @@ Result<HeadEstimate> EstimateHead(const RotatingBundleProblem& job, const HeadEs
   o.head = options.head;
   o.head->initial = *first->head;
   o.head->prior_noise_px = noise;
+  o.principal_point_prior_noise_px = noise;  // the principal point priors and links likewise
   auto second = SolveRotatingBundle(second_job, o);
   if (!second) return std::unexpected(second.error());
   HeadEstimate e;

@@ -195,6 +195,17 @@ Result<void> BundleBuilder::Validate() {
   }
   if (o_.principal_point_prior_px && !o_.principal_point_prior_px->allFinite())
     return MakeError(Errc::kNonFinite, "principal point prior centre is not finite");
+  for (const PrincipalPointLink& l : o_.principal_point_links) {
+    const int ng = static_cast<int>(p_.groups.size());
+    if (l.from_group < 0 || l.from_group >= ng || l.to_group < 0 || l.to_group >= ng || l.from_group == l.to_group)
+      return bad(Cat("a principal point link joins zoom groups ", l.from_group, " and ", l.to_group, " of ", ng));
+    if (!l.zoom_centre_px.allFinite() || !(l.sigma_px.minCoeff() > 0.0) || !l.sigma_px.allFinite())
+      return bad("a principal point link needs a finite zoom centre and positive sigmas");
+    if (o_.shared.cx || o_.shared.cy || o_.fixed.cx || o_.fixed.cy)
+      return bad("principal point links need per-group principal points (neither shared nor fixed)");
+    if (!(std::isfinite(o_.principal_point_prior_noise_px) && o_.principal_point_prior_noise_px > 0.0))
+      return bad("principal point prior noise must be positive");
+  }
   if (o_.loss != BundleLoss::kNone && !(std::isfinite(o_.loss_scale_px) && o_.loss_scale_px > 0.0)) {
     return bad("the robust loss scale must be a positive number of pixels");
   }
@@ -495,6 +506,12 @@ Result<void> BundleBuilder::BuildProblem(bool robust_priors) {
         num_prior_residuals_ += 2;
       }
     }
+  }
+  for (const PrincipalPointLink& l : o_.principal_point_links) {
+    const Eigen::Vector2d weight = o_.principal_point_prior_noise_px * l.sigma_px.cwiseInverse();
+    pr.AddResidualBlock(bundle_internal::PrincipalPointLinkCost::Create(l.zoom_centre_px, weight), nullptr,
+                        group_k_[l.from_group].data(), group_k_[l.to_group].data());
+    num_prior_residuals_ += 2;
   }
   if (head_mode_) {
     const BundleHeadOptions& h = *o_.head;

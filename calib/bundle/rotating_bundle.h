@@ -106,6 +106,20 @@ struct BundleHeadOptions {
   double prior_noise_px = 1.0;
 };
 
+// What zooming with the head still measures between two zoom groups: the map x_to = c_to +
+// s (x_from - c_from) of a lens whose principal point may move with zoom, observed through its
+// fixed point, the zoom centre z (which equals the principal point only when it does not move).
+// With s the groups' own focal ratio, c_to - z = s (c_from - z) ties the two principal points:
+// the tele end, where the rotations barely pin the principal point, inherits the wide end's.
+// sigma_px is the per-axis sd of (1 - s) z, i.e. of the map's translation (Kim & Hong Section 2.2:
+// with zero rotation only the focal ratio and this translation are observable).
+struct PrincipalPointLink {
+  int from_group = 0;
+  int to_group = 1;
+  Eigen::Vector2d zoom_centre_px = Eigen::Vector2d::Zero();
+  Eigen::Vector2d sigma_px = Eigen::Vector2d::Ones();
+};
+
 struct RotatingBundleOptions {
   // Intrinsics held at their initial value, in every group.
   IntrinsicsMask fixed;
@@ -153,6 +167,10 @@ struct RotatingBundleOptions {
   std::optional<double> principal_point_sigma_px;
   std::optional<Eigen::Vector2d> principal_point_prior_px;  // nullopt: the image centre
   double principal_point_prior_noise_px = 1.0;
+  // Pure-zoom links between zoom groups (PrincipalPointLink): each adds the residuals
+  // ((c_to - z) - (fx_to / fx_from) (c_from - z)) / sigma * principal_point_prior_noise_px per
+  // axis. Needs per-group (not shared, not fixed) principal points.
+  std::vector<PrincipalPointLink> principal_point_links;
 
   // The head's geometry instead of free rotations (see BundleHeadOptions); nullopt: not used.
   std::optional<BundleHeadOptions> head;

@@ -213,7 +213,10 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
                                             : BundleLoss::kNone;
   bo.loss_scale_px = options.loss_scale_px;
   const double pp_sigma = options.principal_point_sigma_px.value_or(DefaultPrincipalPointSigmaPx(p.image_size));
-  if (!options.free_principal_point && !options.fixed.principal_point) bo.principal_point_sigma_px = pp_sigma;
+  if (!options.free_principal_point && !options.fixed.principal_point) {
+    bo.principal_point_sigma_px = pp_sigma;
+    bo.principal_point_prior_px = options.principal_point_prior_px;
+  }
   bo.max_iterations = options.max_iterations;
   bo.function_tolerance = options.function_tolerance;
   bo.parameter_tolerance = options.parameter_tolerance;

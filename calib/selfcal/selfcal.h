@@ -76,6 +76,9 @@ struct Options {
   // The bundle's weak prior on the principal point, centred on the image centre: sigma in px
   // (nullopt: kDefaultPrincipalPointSigmaFraction of the diagonal). free_principal_point drops it.
   std::optional<double> principal_point_sigma_px;
+  // The prior's centre when something measured the principal point (e.g. the zoom centre of a PTZ
+  // lens zoomed with the head still); nullopt: the image centre.
+  std::optional<Eigen::Vector2d> principal_point_prior_px;
   bool free_principal_point = false;
   // The bundle's fy == fx; nullopt: as the closed-form start assumed (the Kim-Hong forms do).
   std::optional<bool> square_pixels;

@@ -15,6 +15,12 @@ calib::ImageSelfCalOptions FrameSolverOptions(const ZoomSolveInput& input, const
   // A head record already corrects the angles (FrameSolverFrames); otherwise the scales are measured.
   o.solve.estimate_encoder_scale = !input.head;
   if (plan.principal_point_sigma_px > 0.0) o.solve.principal_point_sigma_px = plan.principal_point_sigma_px;
+  // Where the zoom chain measured the principal point, that measurement is the prior; the image
+  // centre's only acts where neither the rotations nor the zoom chain pin it.
+  if (const auto& pp = input.principal_point_prior) {
+    o.solve.principal_point_prior_px = pp->centre_px;
+    o.solve.principal_point_sigma_px = pp->sd_px.maxCoeff();
+  }
   return o;
 }
 

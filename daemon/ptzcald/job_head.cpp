@@ -33,6 +33,14 @@ std::expected<JobHead, std::string> EstimateJobHead(const std::vector<JobSetting
   }
   if (job.observations.empty()) return std::unexpected(std::string("no tracks to estimate the head from"));
   calib::HeadEstimationOptions o;
+  // The zoom chain ties each setting's principal point to the one before (the tele end, where the
+  // rotations barely pin it, inherits the wide end's through the measured zoom centres).
+  for (size_t g = 1; g < settings.size(); ++g)
+    if (auto link = settings[g].link_from_previous) {
+      link->from_group = static_cast<int>(g) - 1;
+      link->to_group = static_cast<int>(g);
+      o.bundle.principal_point_links.push_back(*link);
+    }
   o.bundle.distortion_model = *calib::ParseDistortionModel(plan.distortion);
   o.bundle.square_pixels = true;
   o.bundle.zero_skew = true;

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <expected>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,8 @@ struct JobSetting {
   ZoomCalibration calibration;                        // as solved on its own
   std::vector<std::pair<double, double>> reported;    // per frame: pan_deg, tilt_deg
   std::vector<calib::BundleObservation> tracks;       // frame: index into `reported`
+  // The zoom chain from the setting before this one (its groups are set by EstimateJobHead).
+  std::optional<calib::PrincipalPointLink> link_from_previous;
 };
 
 struct JobHead {

@@ -272,6 +272,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     drivers::PtzPosition pose;
     calib::Intrinsics intrinsics;
     calib::Distortion distortion;
+    Eigen::Vector2d principal_point_sd_px = Eigen::Vector2d::Zero();
     double zoom = 0.0;
   };
   std::optional<Chain> chain;
@@ -301,6 +302,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     calib::vision::Features ref_features;
     Eigen::Vector2d principal_point;
     std::optional<double> chain_focal;
+    std::optional<calib::PrincipalPointLink> chain_link;
     if (!chain) {
       drivers::AbsoluteMove zm;
       zm.pan_deg = home.pan_deg;
@@ -325,6 +327,10 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       calib::Distortion cur_d = chain->distortion;
       double target = zoom;
       int steps = 0;
+      // The steps compose to one map x -> map_s x + map_t from the last calibrated setting, with
+      // map_var the per-axis variance it adds to a principal point carried through it.
+      double map_s = 1.0;
+      Eigen::Vector2d map_t = Eigen::Vector2d::Zero(), map_var = Eigen::Vector2d::Zero();
       while (z_cur < zoom) {
         if (cancel) return abort(kCancelledError);
         drivers::AbsoluteMove zm;
@@ -354,6 +360,9 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                                 << m.focal_ratio << ", principal point (" << m.principal_point.x() << ", "
                                 << m.principal_point.y() << "), fit rms " << m.rms_px << " px";
         cur_k = calib::Intrinsics::SquarePixels(cur_k.fx * m.focal_ratio, m.principal_point.x(), m.principal_point.y());
+        map_t = m.focal_ratio * map_t + m.translation_px;
+        map_var = m.focal_ratio * m.focal_ratio * map_var + m.map_sd_px.cwiseAbs2();
+        map_s *= m.focal_ratio;
         cur_features = std::move(*feats);
         z_cur = target;
         ref_pose = *at;
@@ -363,6 +372,25 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       ref_features = std::move(cur_features);
       principal_point = {cur_k.cx, cur_k.cy};
       chain_focal = cur_k.fx;
+      // The carried principal point is this setting's prior when the last setting's is known.
+      const Eigen::Vector2d sd =
+          (map_s * map_s * chain->principal_point_sd_px.cwiseAbs2() + map_var).cwiseSqrt();
+      if (chain->principal_point_sd_px.minCoeff() > 0.0 && sd.allFinite() && sd.minCoeff() > 0.0)
+        input.principal_point_prior = ZoomSolveInput::PrincipalPointPrior{principal_point, sd};
+      // For the job's joint solve, the chain as a link between the two settings' principal points
+      // (through its zoom centre, which needs a zoom ratio away from 1).
+      if (std::abs(map_s - 1.0) > 0.02 && map_var.minCoeff() > 0.0) {
+        calib::PrincipalPointLink link;
+        link.zoom_centre_px = map_t / (1.0 - map_s);
+        link.sigma_px = map_var.cwiseSqrt();
+        chain_link = link;
+      }
+      PTZCAL_LOG(kLog, kInfo) << "job " << request.id << ": " << where << ": the zoom chain carries the principal point to ("
+                              << principal_point.x() << ", " << principal_point.y() << ") sd (" << sd.x() << ", "
+                              << sd.y() << ")"
+                              << (chain_link ? ", zoom centre (" + std::to_string(chain_link->zoom_centre_px.x()) +
+                                                   ", " + std::to_string(chain_link->zoom_centre_px.y()) + ")"
+                                             : std::string());
     }
     input.image_size = {ref_frame.grey.cols, ref_frame.grey.rows};
 
@@ -500,6 +528,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       js.calibration = z;
       for (const CalibrationFrame& f : input.frames) js.reported.emplace_back(f.pan_deg, f.tilt_deg);
       js.tracks = std::move(*input.tracks_out);
+      js.link_from_previous = chain_link;
       job_settings.push_back(std::move(js));
     }
     if (!job_head) {
@@ -519,7 +548,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       m.tilt_deg = poses.front().tilt_deg;
       auto at = move_and_settle(m);
       if (!at) return abort(Prefixed(where + ": ", at.error()));
-      chain = Chain{std::move(*feats), *at, z.intrinsics, z.distortion, zoom};
+      chain = Chain{std::move(*feats), *at, z.intrinsics, z.distortion, Eigen::Vector2d(z.stddev.cx, z.stddev.cy), zoom};
     }
   }
   progress("return", 1, 1);

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
 #include <opencv2/core/mat.hpp>
 
 #include "calib/bundle/rotating_bundle.h"
@@ -43,6 +44,14 @@ struct ZoomSolveInput {
   calib::ImageSize image_size;
   std::vector<CalibrationFrame> frames;  // frames[0] is the reference
   std::optional<ZoomCalibration> previous;
+  // The principal point as the zoom chain carried it here from the last calibrated setting (its
+  // per-axis sd from that setting's and the zoom steps'), the solve's prior instead of the image
+  // centre; nullopt at the first setting.
+  struct PrincipalPointPrior {
+    Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();
+    Eigen::Vector2d sd_px = Eigen::Vector2d::Zero();
+  };
+  std::optional<PrincipalPointPrior> principal_point_prior;
   // The head as a wider setting of the same job measured it. At narrow fields the encoder scale
   // and the focal length are confounded (image shift = focal x angle); with the head known, the
   // reported angles are corrected through it and its terms held, so the shift pins the focal.

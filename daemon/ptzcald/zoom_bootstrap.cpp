@@ -108,6 +108,8 @@ ZoomStepMeasurement MeasureZoomStep(const v::Features& from, const v::Features& 
   std::vector<uint8_t> use(p0.size(), 1);
   double s = 1.0;
   Eigen::Vector2d t = Eigen::Vector2d::Zero();
+  Eigen::Vector2d mean0 = Eigen::Vector2d::Zero();
+  double spread = 0.0;
   for (int pass = 0; pass < 2; ++pass) {
     Eigen::Vector2d m0 = Eigen::Vector2d::Zero(), m1 = Eigen::Vector2d::Zero();
     int n = 0;
@@ -128,6 +130,8 @@ ZoomStepMeasurement MeasureZoomStep(const v::Features& from, const v::Features& 
     }
     s = sxy / sxx;
     t = m1 - s * m0;
+    mean0 = m0;
+    spread = sxx;
     std::vector<double> res;
     for (size_t i = 0; i < p0.size(); ++i) res.push_back((p1[i] - s * p0[i] - t).norm());
     std::vector<double> sorted = res;
@@ -148,14 +152,26 @@ ZoomStepMeasurement MeasureZoomStep(const v::Features& from, const v::Features& 
   }
   m.registered = true;
   m.focal_ratio = s;
-  // The zoom centre, the fixed point of x -> s x + t, is the principal point (exactly when it does
-  // not move with zoom; a lens whose centre drifts by d between the settings puts it d / (s - 1)
-  // the other way). It is measured independently of the earlier setting's principal point, whose
-  // error t + s c0 would multiply by s. A step too small to zoom measurably keeps c0.
-  if (std::abs(s - 1.0) > 0.02)
-    m.principal_point = t / (1.0 - s);
-  else
-    m.principal_point = t + s * Eigen::Vector2d(from_intrinsics.cx, from_intrinsics.cy);
+  m.translation_px = t;
+  // The zoom centre, the fixed point of x -> s x + t, is the principal point only when it does not
+  // move with zoom: a lens whose centre moves by d between the settings puts it d s / (s - 1) away
+  // from the new one. t + s c0 holds for any lens, c0 being the earlier setting's calibrated
+  // principal point.
+  const Eigen::Vector2d c0(from_intrinsics.cx, from_intrinsics.cy);
+  if (std::abs(s - 1.0) > 0.02) m.zoom_centre_px = t / (1.0 - s);
+  m.principal_point = t + s * c0;
+  // The sd of s p + t = m1 + s (p - m0) under independent residuals of sd sigma per coordinate:
+  // sigma^2 (1/n + (p - m0)^2 / sxx), p the point carried. Neighbouring matches share the `to`
+  // frame's own distortion, still unmodelled, so the residuals count as at most 16 independent ones
+  // (a 4x4 grid over the frame).
+  const int n = std::max(m.inliers, 1);
+  const double sigma = m.rms_px / std::sqrt(2.0);
+  const double n_independent = std::min<double>(n, 16.0);
+  const Eigen::Vector2d p = m.zoom_centre_px.value_or(c0);
+  for (int a = 0; a < 2; ++a) {
+    const double dp = p[a] - mean0[a];
+    m.map_sd_px[a] = sigma * std::sqrt((1.0 + dp * dp * n / spread) / n_independent);
+  }
   return m;
 }
 

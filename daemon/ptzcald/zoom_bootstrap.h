@@ -46,8 +46,19 @@ struct ZoomStepMeasurement {
   bool registered = false;
   std::string reason;
   int inliers = 0;
-  double focal_ratio = 1.0;                                    // f(to) / f(from)
-  Eigen::Vector2d principal_point = Eigen::Vector2d::Zero();   // the zoom centre, pixels
+  double focal_ratio = 1.0;                                    // s = f(to) / f(from)
+  // The fit's translation t: x_to = s x_from + t with x_from undistorted, t = c_to - s c_from for
+  // principal points c. map_sd_px: the per-axis sd of the fitted map's value s p + t at a point p
+  // near the principal point, i.e. what the step adds to the uncertainty of the principal point it
+  // carries from `from` to `to` (from the fit's residuals, see MeasureZoomStep).
+  Eigen::Vector2d translation_px = Eigen::Vector2d::Zero();
+  Eigen::Vector2d map_sd_px = Eigen::Vector2d::Zero();
+  // The zoom centre t / (1 - s), the map's fixed point: the principal point of a lens whose
+  // principal point does not move with zoom. nullopt when s is too close to 1 to locate it.
+  std::optional<Eigen::Vector2d> zoom_centre_px;
+  // t + s c_from: the principal point at `to` given the one at `from` (exact whatever the lens
+  // does with its centre; an error e at `from` becomes s e here).
+  Eigen::Vector2d principal_point = Eigen::Vector2d::Zero();
   double rms_px = 0.0;                                          // of the pure-zoom fit
 };
 

@@ -58,6 +58,15 @@ ptzcal_add_test(daemon_lens_test
   TIMEOUT 1800)
 add_dependencies(daemon_lens_test ptzcald)
 
+# The 30x zoom at eight settings: about 9 minutes, more than CI's budget, so its own label, left
+# out of the presets' test runs (`ctest --test-dir build/default -L long`, docs/contributing.md).
+ptzcal_add_test(daemon_zoom_range_test
+  SRCS daemon_zoom_range_test.cpp
+  DEPS ptzcal_daemon_fixture ptzcal_daemon_server
+  LABELS long
+  TIMEOUT 2400)
+add_dependencies(daemon_zoom_range_test ptzcald)
+
 ptzcal_add_test(daemon_head_test
   SRCS daemon_head_test.cpp
   DEPS ptzcal_daemon_fixture ptzcal_daemon_server

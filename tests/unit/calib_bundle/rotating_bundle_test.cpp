@@ -207,6 +207,87 @@ TEST(BundleNoiseFreeZoom, TwoZoomGroupsSharedPrincipalPoint) {
   EXPECT_FALSE(res->stddev[0].skew.has_value());
 }
 
+// A wide group that rotates, and a tele group seen from one pose only (the reference's): nothing
+// but the zoom link ties the tele group's principal point, which moved with zoom, to the image.
+struct ZoomLinkScene {
+  RotatingBundleProblem problem;
+  Intrinsics wide{700.0, 700.0, 0.0, 322.0, 238.0};
+  Intrinsics tele{2100.0, 2100.0, 0.0, 329.0, 233.0};
+  PrincipalPointLink link;
+};
+
+ZoomLinkScene MakeZoomLinkScene() {
+  ZoomLinkScene z;
+  const ImageSize size{640, 480};
+  BundleScene s = MakePanTiltGridScene(size, {z.wide, {}}, {-20.0, 0.0, 20.0}, {-10.0, 0.0, 10.0}, 60, 5);
+  s.groups.push_back({z.tele, {}});
+  const int tele_frame = static_cast<int>(s.ref_from_cam.size());
+  s.ref_from_cam.push_back(s.ref_from_cam[4]);  // pan 0, tilt 0: the head still, zoomed
+  s.zoom_group.push_back(1);
+  for (size_t i = 0; i < s.rays.size(); ++i) {
+    Eigen::Vector2d px;
+    if (ProjectSceneRay(z.tele, {}, s.ref_from_cam[tele_frame], s.rays[i], &px) && px.x() >= 0 && px.x() < 640 &&
+        px.y() >= 0 && px.y() < 480)
+      s.observations.push_back({tele_frame, static_cast<int>(i), px});
+  }
+  z.problem = MakeBundleProblem(s, 0.0, 1);
+  z.problem.reference_frame = 4;
+  // The pure-zoom map x -> c1 + s (x - c0) and its fixed point, from the truth.
+  const double ratio = z.tele.fx / z.wide.fx;
+  const Eigen::Vector2d c0(z.wide.cx, z.wide.cy), c1(z.tele.cx, z.tele.cy);
+  z.link.from_group = 0;
+  z.link.to_group = 1;
+  z.link.zoom_centre_px = (c1 - ratio * c0) / (1.0 - ratio);
+  z.link.sigma_px = {0.05, 0.05};
+  return z;
+}
+
+TEST(BundleZoomLink, CarriesThePrincipalPointToAGroupThatCannotPinIt) {
+  ZoomLinkScene z = MakeZoomLinkScene();
+  Perturb(&z.problem, 11);
+  RotatingBundleOptions o;
+  o.rotation_model = BundleRotationModel::kPanTilt;
+  o.square_pixels = true;
+  o.zero_skew = true;
+  o.principal_point_links = {z.link};
+  const auto res = SolveRotatingBundle(z.problem, o);
+  ASSERT_TRUE(res.has_value()) << res.error().ToString();
+  EXPECT_NEAR(res->intrinsics[0].cx, z.wide.cx, 1e-6);
+  EXPECT_NEAR(res->intrinsics[1].fx, z.tele.fx, 1e-6 * z.tele.fx);
+  EXPECT_NEAR(res->intrinsics[1].cx, z.tele.cx, 1e-6);
+  EXPECT_NEAR(res->intrinsics[1].cy, z.tele.cy, 1e-6);
+  EXPECT_THAT(res->unobservable, Not(Contains("principal_point")));
+
+
+  // The link, not the tele frame's own perspective, holds it: a zoom centre 1 px off in x moves
+  // the tele principal point by (1 - s) px, s = 3 (the wide one, pinned by its rotations, stays).
+  o.principal_point_links[0].zoom_centre_px.x() += 1.0;
+  const auto moved = SolveRotatingBundle(z.problem, o);
+  ASSERT_TRUE(moved.has_value()) << moved.error().ToString();
+  EXPECT_NEAR(moved->intrinsics[0].cx, z.wide.cx, 0.05);
+  EXPECT_NEAR(moved->intrinsics[1].cx, z.tele.cx - 2.0, 0.2);
+  EXPECT_NEAR(moved->intrinsics[1].cy, z.tele.cy, 0.2);
+}
+
+TEST(BundleZoomLink, BadLinksAreRefused) {
+  ZoomLinkScene z = MakeZoomLinkScene();
+  RotatingBundleOptions o;
+  o.rotation_model = BundleRotationModel::kPanTilt;
+  o.square_pixels = true;
+  o.zero_skew = true;
+  PrincipalPointLink bad = z.link;
+  bad.to_group = 2;
+  o.principal_point_links = {bad};
+  EXPECT_EQ(SolveRotatingBundle(z.problem, o).error().code, Errc::kInvalidArgument);
+  bad = z.link;
+  bad.sigma_px = {0.0, 1.0};
+  o.principal_point_links = {bad};
+  EXPECT_EQ(SolveRotatingBundle(z.problem, o).error().code, Errc::kInvalidArgument);
+  o.principal_point_links = {z.link};
+  o.shared.cx = o.shared.cy = true;
+  EXPECT_EQ(SolveRotatingBundle(z.problem, o).error().code, Errc::kInvalidArgument);
+}
+
 // ---- Priors and the encoder -------------------------------------------------------------------
 
 struct PriorScene {

@@ -49,7 +49,9 @@ TEST_F(Bootstrap, PureZoomGivesTheRatioAndTheZoomCentre) {
   d.model = calib::DistortionModel::kPoly;
   d.coeffs[0] = -0.08;
   const calib::Intrinsics k0 = calib::Intrinsics::SquarePixels(700.0, 322.0, 238.0);
-  // The zoom centre is the principal point, measured without the first setting's (given wrong).
+  // A lens whose centre does not move: the zoom centre is the principal point, measured without
+  // the first setting's (given wrong); the carried principal point t + s c0 inherits s times the
+  // first setting's error.
   const calib::Intrinsics k1 = calib::Intrinsics::SquarePixels(1100.0, 322.0, 238.0);
   calib::Intrinsics k0_wrong = k0;
   k0_wrong.cx += 6;
@@ -60,9 +62,31 @@ TEST_F(Bootstrap, PureZoomGivesTheRatioAndTheZoomCentre) {
   const v::Features b = Render(k1, d1, 0, 0, 1);
   const ZoomStepMeasurement m = MeasureZoomStep(a, b, {640, 480}, k0_wrong, d);
   ASSERT_TRUE(m.registered) << m.reason;
-  EXPECT_NEAR(m.focal_ratio, 1100.0 / 700.0, 0.01 * 1100.0 / 700.0);
-  EXPECT_NEAR(m.principal_point.x(), 322.0, 1.5);
-  EXPECT_NEAR(m.principal_point.y(), 238.0, 1.5);
+  const double s = 1100.0 / 700.0;
+  EXPECT_NEAR(m.focal_ratio, s, 0.01 * s);
+  ASSERT_TRUE(m.zoom_centre_px);
+  EXPECT_NEAR(m.zoom_centre_px->x(), 322.0, 1.5);
+  EXPECT_NEAR(m.zoom_centre_px->y(), 238.0, 1.5);
+  EXPECT_NEAR(m.principal_point.x(), 322.0 + s * 6, 1.5);
+  EXPECT_NEAR(m.principal_point.y(), 238.0 - s * 5, 1.5);
+}
+
+TEST_F(Bootstrap, ALensWhoseCentreMovesIsCarriedByTheMapNotTheZoomCentre) {
+  const calib::Intrinsics k0 = calib::Intrinsics::SquarePixels(1000.0, 322.0, 238.0);
+  const calib::Intrinsics k1 = calib::Intrinsics::SquarePixels(1500.0, 326.0, 235.0);
+  const ZoomStepMeasurement m = MeasureZoomStep(Render(k0, {}, 0, 0, 0), Render(k1, {}, 0, 0, 1), {640, 480}, k0, {});
+  ASSERT_TRUE(m.registered) << m.reason;
+  const double s = 1.5;
+  EXPECT_NEAR(m.principal_point.x(), 326.0, 1.0);
+  EXPECT_NEAR(m.principal_point.y(), 235.0, 1.0);
+  // The fixed point of x -> c1 + s (x - c0) is d s / (s - 1) = 3 d from c1: (314, 244).
+  ASSERT_TRUE(m.zoom_centre_px);
+  EXPECT_NEAR(m.zoom_centre_px->x(), 326.0 - 4.0 * s / (s - 1), 1.5);
+  EXPECT_NEAR(m.zoom_centre_px->y(), 235.0 + 3.0 * s / (s - 1), 1.5);
+  // What the step adds to a carried principal point's uncertainty: more than nothing, less than
+  // a pixel on noise-1 frames.
+  EXPECT_GT(m.map_sd_px.minCoeff(), 0.0);
+  EXPECT_LT(m.map_sd_px.maxCoeff(), 1.0);
 }
 
 TEST_F(Bootstrap, AZoomStepTooLargeToMatchIsReportedNotGuessed) {
