@@ -1,6 +1,7 @@
 // ptzcald started through its configuration file with each driver's documented [ptz] keys: the
 // example of docs/config.md for that driver, verbatim but for the device path of a serial head
-// (the pty of a simulated camera this test runs) and the address of a VISCA-over-IP camera. The
+// (the pty of a simulated camera this test runs), the address of a VISCA-over-IP camera and the
+// device service and password file of an ONVIF camera (tools/onvif_sim, in this process). The
 // CAN and V4L2 heads run on the fakes of tests/support (ptzcald_fakes, the real daemon on fake
 // system calls), which also serve the /dev/video0 frames of every example. Each daemon must open
 // its head and frames without a device error and move the head where it was asked. Absent devices
@@ -11,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -20,6 +22,7 @@
 #include "drivers/sim/sim_pelco_d.h"
 #include "drivers/sim/sim_visca.h"
 #include "tests/integration/daemon/daemon_fixture.h"
+#include "tools/onvif_sim/onvif_sim_server.h"
 
 namespace ptzcal::testing {
 namespace {
@@ -107,6 +110,22 @@ TEST_P(DaemonDriverTest, StartsWithTheDocumentedKeysAndMovesTheHead) {
     toml = SetPtzKey(toml, "host", "\"127.0.0.1\"");
     toml = SetPtzKey(toml, "port", std::to_string(ip_camera->port()));
   }
+  sim_ip::SimulatedHead onvif_head;
+  std::unique_ptr<sim_ip::OnvifSimServer> onvif_camera;
+  std::string password_dir;
+  if (driver == "onvif") {
+    sim_ip::OnvifSimOptions o;
+    o.username = "ptzcal";  // the example's
+    o.password = "example-password";
+    onvif_camera = std::make_unique<sim_ip::OnvifSimServer>(onvif_head, o);
+    ASSERT_TRUE(onvif_camera->Start());
+    password_dir = MakeTempDir("ptzcal-onvif-");
+    const std::string password_file = password_dir + "/onvif.password";
+    std::ofstream(password_file) << o.password << "\n";
+    std::filesystem::permissions(password_file, std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+    toml = SetPtzKey(toml, "url", Quoted(onvif_camera->device_url()));
+    toml = SetPtzKey(toml, "password_file", Quoted(password_file));
+  }
   Start(toml);
 
   auto moved = client_.Call({{"command", "move"}, {"pan_deg", 12.0}, {"tilt_deg", 5.0}, {"wait", true}}, 60000);
@@ -123,16 +142,99 @@ TEST_P(DaemonDriverTest, StartsWithTheDocumentedKeysAndMovesTheHead) {
   const std::string name = (*s)["ptz"].get<std::string>();
   const std::string stem = driver == "pelco-d" ? "pelco" : driver == "visca-ip" ? "visca" : driver;
   EXPECT_NE(name.find(stem), std::string::npos) << name;
+  if (onvif_camera) {
+    EXPECT_NEAR(onvif_head.State().pan_deg, 12.0, 1e-6) << "the simulated head itself";
+    EXPECT_NEAR(onvif_head.State().tilt_deg, 5.0, 1e-6);
+    EXPECT_TRUE(onvif_camera->violations().empty()) << onvif_camera->violations().front();
+    daemon_->Stop();
+    daemon_.reset();
+    onvif_camera->Stop();
+    std::filesystem::remove_all(password_dir);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Drivers, DaemonDriverTest,
-                         ::testing::Values("mock", "pelco-d", "visca", "visca-ip", "uvc", "cia402"),
+                         ::testing::Values("mock", "pelco-d", "visca", "visca-ip", "uvc", "cia402", "onvif"),
                          [](const ::testing::TestParamInfo<std::string>& i) {
                            std::string n = i.param;
                            for (char& c : n)
                              if (c == '-') c = '_';
                            return n;
                          });
+
+// The ONVIF path's failures through the daemon: soft limits refuse before anything is sent, a
+// stalled camera and a SOAP fault are device-errors within the driver's timeout_ms, and a wrong
+// password is reported as an authentication failure in status.device_error.
+TEST(DaemonOnvif, LimitsStallsFaultsAndAWrongPassword) {
+  sim_ip::SimulatedHead head;
+  sim_ip::OnvifSimServer camera(head);
+  ASSERT_TRUE(camera.Start());
+  const std::string dir = MakeTempDir("ptzcal-onvif-");
+  auto config = [&](const std::string& password) {
+    return "[ptz]\ndriver = \"onvif\"\nurl = " + Quoted(camera.device_url()) +
+           "\nusername = \"admin\"\npassword = " + Quoted(password) +
+           "\ntimeout_ms = 300\npan_range_deg = [-170, 170]\ntilt_range_deg = [-30, 90]\n"
+           "[frames]\nsource = \"v4l2\"\ndevice = \"/dev/video0\"\n[limits]\npan_min_deg = -40.0\n"
+           "pan_max_deg = 40.0\n";
+  };
+  std::filesystem::create_directories(dir + "/ok");
+  std::filesystem::create_directories(dir + "/bad");
+  {
+    DaemonProcess daemon(dir + "/ok", config("secret"), PtzcaldFakesPath());
+    ASSERT_TRUE(daemon.Start()) << daemon.log();
+    JsonClient client;
+    ASSERT_TRUE(client.Connect(daemon.socket_path()));
+    auto moved = client.Call({{"command", "move"}, {"pan_deg", 20.0}, {"tilt_deg", 0.0}, {"wait", true}}, 30000);
+    ASSERT_TRUE(moved && (*moved)["class"] == "REPLY") << (moved ? moved->dump() : "") << daemon.log();
+    EXPECT_NEAR(head.State().pan_deg, 20.0, 1e-6);
+
+    camera.ClearLog();
+    auto refused = client.Call({{"command", "move"}, {"pan_deg", 45.0}, {"tilt_deg", 0.0}});
+    ASSERT_TRUE(refused);
+    EXPECT_EQ((*refused)["code"], "out-of-limits") << refused->dump();
+    for (const auto& r : camera.requests()) EXPECT_NE(r.action, "AbsoluteMove") << "a refused move reached the camera";
+
+    sim_ip::OnvifSimFaults stall;
+    stall.stall_next = 1;
+    stall.stall_ms = 10000;
+    camera.SetFaults(stall);
+    const auto t0 = std::chrono::steady_clock::now();
+    auto stalled = client.Call({{"command", "move"}, {"pan_deg", 10.0}, {"tilt_deg", 0.0}}, 20000);
+    const auto took = std::chrono::steady_clock::now() - t0;
+    ASSERT_TRUE(stalled);
+    EXPECT_EQ((*stalled)["code"], "device-error") << stalled->dump();
+    EXPECT_LT(took, std::chrono::milliseconds(3000));
+
+    sim_ip::OnvifSimFaults fault;
+    fault.soap_fault_next = 1;
+    fault.fault_reason = "the head is parked";
+    camera.SetFaults(fault);
+    auto faulted = client.Call({{"command", "move"}, {"pan_deg", 10.0}, {"tilt_deg", 0.0}}, 20000);
+    ASSERT_TRUE(faulted);
+    EXPECT_EQ((*faulted)["code"], "device-error") << faulted->dump();
+    EXPECT_NE((*faulted)["message"].get<std::string>().find("the head is parked"), std::string::npos)
+        << faulted->dump();
+    EXPECT_TRUE(daemon.Stop()) << daemon.log();
+  }
+  {
+    DaemonProcess daemon(dir + "/bad", config("wrong"), PtzcaldFakesPath());
+    ASSERT_TRUE(daemon.Start()) << daemon.log();
+    JsonClient client;
+    ASSERT_TRUE(client.Connect(daemon.socket_path()));
+    std::string error;
+    for (int i = 0; i < 200 && error.empty(); ++i) {
+      auto s = client.Call({{"command", "status"}});
+      ASSERT_TRUE(s && (*s)["class"] == "REPLY");
+      error = (*s)["device_error"].get<std::string>();
+      if (error.empty()) usleep(25000);
+    }
+    EXPECT_NE(error.find("authentication failed"), std::string::npos) << error;
+    EXPECT_TRUE(daemon.Stop()) << daemon.log();
+  }
+  EXPECT_TRUE(camera.violations().empty()) << camera.violations().front();
+  camera.Stop();
+  std::filesystem::remove_all(dir);
+}
 
 struct Absent {
   const char* name;
@@ -174,7 +276,12 @@ INSTANTIATE_TEST_SUITE_P(
                "can7"},
         Absent{"video", "[ptz]\ndriver = \"uvc\"\ndevice = \"/dev/video5\"\n[frames]\nsource = \"v4l2\"\n"
                         "device = \"/dev/video5\"\n",
-               "/dev/video5"}),
+               "/dev/video5"},
+        // Nothing listens on port 1: the connection is refused.
+        Absent{"onvif", "[ptz]\ndriver = \"onvif\"\nurl = \"http://127.0.0.1:1/onvif/device_service\"\n"
+                        "pan_range_deg = [-170, 170]\ntilt_range_deg = [-30, 90]\n[frames]\nsource = \"v4l2\"\n"
+                        "device = \"/dev/video0\"\n",
+               "http://127.0.0.1:1/onvif/device_service"}),
     [](const ::testing::TestParamInfo<Absent>& i) { return std::string(i.param.name); });
 
 // --check-config of the real binary: the documented examples pass; each refusal exits non-zero
@@ -194,7 +301,7 @@ int CheckConfig(const std::string& toml, std::string* out) {
 }
 
 TEST(DaemonCheckConfig, PassesTheDocumentedExamples) {
-  for (const char* driver : {"mock", "pelco-d", "visca", "visca-ip", "uvc", "cia402"}) {
+  for (const char* driver : {"mock", "pelco-d", "visca", "visca-ip", "uvc", "cia402", "onvif"}) {
     std::string out;
     EXPECT_EQ(CheckConfig(DocExample(driver), &out), 0) << driver << ": " << out;
     EXPECT_NE(out.find("configuration ok"), std::string::npos) << out;
