@@ -1,4 +1,4 @@
-// FrameSource: where the daemon's calibration frames come from (V4L2 capture, the mock camera's
+// FrameSource: where the daemon's calibration frames come from (V4L2 capture, RTSP, the mock camera's
 // renderer). Frames arrive as 8-bit grey (what the front end works on) and, when asked for, BGR.
 #pragma once
 
@@ -42,6 +42,11 @@ class FrameSource {
   virtual int Width() const = 0;
   virtual int Height() const = 0;
   virtual FrameSourceStats Stats() const = 0;
+
+  // Why the source cannot deliver frames now, while it recovers on its own (a network stream that
+  // dropped and is reconnecting); empty when it is fine or has no such state. Unlike the rest of
+  // the interface it may be called from any thread while the source is open (status reads it).
+  virtual std::string CurrentFault() const { return {}; }
 };
 
 }  // namespace ptzcal::drivers

@@ -11,6 +11,18 @@ PTZCAL_LOG_CATEGORY(kLog, "Server");
 
 const std::set<std::string> kTopics = {"position", "progress", "calibration", "drift"};
 
+// What went wrong opening the devices, and what is wrong with them now (a camera stream that
+// dropped and is reconnecting says so while it lasts).
+std::string DeviceError(const ServerState& s) {
+  std::string e = s.last_device_error;
+  if (const std::string fault = s.worker.frames_fault(); !fault.empty()) {
+    if (!e.empty()) e += "; ";
+    e += "frames: ";
+    e += fault;
+  }
+  return e;
+}
+
 void Status(ServerState& s, const Call& call) {
   nlohmann::json j{{"release", s.options.release},
                    {"proto_major", kProtoMajor},
@@ -19,7 +31,7 @@ void Status(ServerState& s, const Call& call) {
                    {"ptz", s.worker.ptz_name()},
                    {"frames", s.worker.frames_name()},
                    {"clients", s.out.ClientCount()},
-                   {"device_error", s.last_device_error}};
+                   {"device_error", DeviceError(s)}};
   if (s.last_position) j["position"] = PositionJson(*s.last_position);
   if (s.capabilities) j["capabilities"] = CapabilitiesJson(*s.capabilities);
   if (s.last_drift) j["drift"] = {{"disagreement_px", s.last_drift->disagreement_px}, {"matches", s.last_drift->matches}};

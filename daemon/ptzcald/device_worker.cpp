@@ -39,6 +39,7 @@ class OnDemandStream final : public drivers::FrameSource {
   int Width() const override { return inner_->Width(); }
   int Height() const override { return inner_->Height(); }
   drivers::FrameSourceStats Stats() const override { return inner_->Stats(); }
+  std::string CurrentFault() const override { return inner_->CurrentFault(); }
 
   void Pause() {
     if (streaming_) (void)inner_->Stop();

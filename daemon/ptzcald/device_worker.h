@@ -53,6 +53,8 @@ class DeviceWorker {
 
   std::string ptz_name() const { return ptz_name_; }
   std::string frames_name() const { return frames_name_; }
+  // The frame source's fault now (a stream reconnecting), empty when none; from any thread.
+  std::string frames_fault() const { return frames_ ? frames_->CurrentFault() : std::string(); }
 
  private:
   void Run();

@@ -3,4 +3,4 @@
 ptzcal_add_library(ptzcal_drivers_registry
   SRCS registry.cpp
   DEPS ptzcal_driver_common ptzcal_drivers_mock ptzcal_drivers_serial ptzcal_drivers_sim ptzcal_drivers_v4l2
-       ptzcal_drivers_can)
+       ptzcal_drivers_rtsp ptzcal_drivers_can)

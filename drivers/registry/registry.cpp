@@ -3,6 +3,7 @@
 #include "drivers/can/cia402_spec.h"
 #include "drivers/mock/mock_spec.h"
 #include "drivers/pelco_d/pelco_d_spec.h"
+#include "drivers/rtsp/rtsp_spec.h"
 #include "drivers/sim/sim_device.h"
 #include "drivers/sim/simulate_option.h"
 #include "drivers/uvc/uvc_spec.h"
@@ -24,7 +25,8 @@ const std::vector<const PtzDriverSpec*>& PtzDriverTable() {
 }
 
 const std::vector<const FrameSourceSpec*>& FrameSourceTable() {
-  static const std::vector<const FrameSourceSpec*> table = {&MockFrameSourceSpec(), &V4l2FrameSourceSpec()};
+  static const std::vector<const FrameSourceSpec*> table = {&MockFrameSourceSpec(), &V4l2FrameSourceSpec(),
+                                                                 &RtspFrameSourceSpec()};
   return table;
 }
 
