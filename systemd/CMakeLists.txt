@@ -38,7 +38,7 @@ install(FILES ${PROJECT_SOURCE_DIR}/docs/protocol.md ${PROJECT_SOURCE_DIR}/docs/
               ${PROJECT_SOURCE_DIR}/docs/quickstart.md ${PROJECT_SOURCE_DIR}/docs/troubleshooting.md
               ${PROJECT_SOURCE_DIR}/docs/telemetry.md ${PROJECT_SOURCE_DIR}/docs/systemd.md
         DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
-install(FILES visca-ip.conf DESTINATION ${CMAKE_INSTALL_DOCDIR}/systemd COMPONENT runtime)
+install(FILES visca-ip.conf rtsp.conf DESTINATION ${CMAKE_INSTALL_DOCDIR}/systemd COMPONENT runtime)
 
 # The units as they install for this build's configured prefix, for tests that read them.
 set(PTZCAL_UNIT_SBINDIR ${CMAKE_INSTALL_FULL_SBINDIR})

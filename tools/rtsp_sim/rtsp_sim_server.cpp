@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstring>
+#include <set>
 
 #include "drivers/common/clock.h"
 
@@ -137,6 +138,10 @@ drivers::Result<void> RtspSimServer::Start() {
     if (auto r = renderer->Start(); !r) return std::unexpected(r.error());
     renderer_ = std::move(renderer);
   }
+  // A client's DESCRIBE is answered once the first buffer has gone through the encoder. A render
+  // now leaves the renderer holding the view of the present pose, so that first frame of a
+  // session costs only its noise when the head has not moved since (never a stale view sent).
+  (void)renderer_->Grab(10000);
 
   auto impl = std::make_unique<Impl>();
   impl->owner = this;

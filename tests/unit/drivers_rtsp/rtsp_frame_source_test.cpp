@@ -93,7 +93,7 @@ RtspStreamOptions Fast(const std::string& url) {
   o.stall_timeout_ms = 1000;
   o.backoff_initial_ms = 100;
   o.backoff_max_ms = 400;
-  o.connect_timeout_ms = 2000;
+  o.connect_timeout_ms = 5000;
   return o;
 }
 

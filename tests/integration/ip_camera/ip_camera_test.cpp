@@ -1,0 +1,169 @@
+// The IP camera path through the real programs: `ptzcal sim-ip` runs a simulated ONVIF camera
+// with its RTSP stream (a camera unlike the mock's default: another focal length and image
+// size); ptzcald, configured with [ptz] driver = "onvif" and [frames] source = "rtsp", moves it
+// over ONVIF, takes its frames over RTSP and recalibrates; the committed focal length is compared
+// with the simulated camera's. And GStreamer is mapped by a daemon only when its frames come over
+// RTSP.
+#include <gtest/gtest.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "tests/integration/daemon/daemon_fixture.h"
+
+namespace ptzcal::testing {
+namespace {
+
+using nlohmann::json;
+
+// `ptzcal sim-ip` as a child process, its URLs read from what it prints.
+class SimIp {
+ public:
+  explicit SimIp(std::vector<std::string> args) {
+    int out[2];
+    if (pipe(out) != 0) return;
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], 1);
+      close(out[0]);
+      close(out[1]);
+      std::vector<char*> argv;
+      static std::string tool = std::string(PTZCAL_BINARY_DIR) + "/tools/ptzcal/ptzcal";
+      static std::string sub = "sim-ip";
+      argv.push_back(tool.data());
+      argv.push_back(sub.data());
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(tool.c_str(), argv.data());
+      _exit(127);
+    }
+    close(out[1]);
+    fd_ = out[0];
+  }
+  ~SimIp() {
+    if (pid_ > 0) {
+      kill(pid_, SIGTERM);
+      int status = 0;
+      for (int i = 0; i < 50 && waitpid(pid_, &status, WNOHANG) == 0; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      if (waitpid(pid_, &status, WNOHANG) == 0) {
+        kill(pid_, SIGKILL);
+        waitpid(pid_, &status, 0);
+      }
+    }
+    if (fd_ >= 0) close(fd_);
+  }
+  // Reads until both URLs were printed, or the timeout.
+  bool WaitReady(int timeout_ms) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    while (onvif_.empty() || rtsp_.empty()) {
+      const int left = static_cast<int>(
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count());
+      if (left <= 0) return false;
+      pollfd p{fd_, POLLIN, 0};
+      if (poll(&p, 1, left) <= 0) return false;
+      char buf[4096];
+      const ssize_t n = read(fd_, buf, sizeof buf);
+      if (n <= 0) return false;
+      text_.append(buf, static_cast<size_t>(n));
+      std::istringstream lines(text_);
+      std::string line;
+      while (std::getline(lines, line)) {
+        if (line.rfind("onvif: ", 0) == 0) onvif_ = line.substr(7);
+        if (line.rfind("rtsp: ", 0) == 0) rtsp_ = line.substr(6);
+      }
+    }
+    return true;
+  }
+  const std::string& onvif_url() const { return onvif_; }
+  const std::string& rtsp_url() const { return rtsp_; }
+  const std::string& output() const { return text_; }
+
+ private:
+  pid_t pid_ = -1;
+  int fd_ = -1;
+  std::string text_, onvif_, rtsp_;
+};
+
+json RunJob(JsonClient& c, const json& zooms, int timeout_ms) {
+  auto r = c.Call({{"command", "recalibrate"}, {"zooms", zooms}});
+  EXPECT_TRUE(r && (*r)["class"] == "REPLY") << (r ? r->dump() : "no reply");
+  if (!r || (*r)["class"] != "REPLY") return {};
+  const int64_t job = (*r)["job"];
+  for (;;) {
+    auto e = c.Next(timeout_ms);
+    if (!e) return {};
+    if ((*e)["class"] == "JOB" && (*e)["job"] == job && (*e)["state"] != "running") return *e;
+  }
+}
+
+bool MapsGstreamer(pid_t pid) {
+  std::ifstream maps("/proc/" + std::to_string(pid) + "/maps");
+  std::string line;
+  while (std::getline(maps, line))
+    if (line.find("libgstreamer-1.0") != std::string::npos) return true;
+  return false;
+}
+
+// The simulated camera: not the mock's 700 px / 640x480.
+constexpr double kFocalPx = 880.0;
+
+TEST(IpCamera, RecalibrationOverOnvifAndRtspRecoversTheSimulatedFocalLength) {
+  SimIp sim({"--onvif-port", "0", "--rtsp-port", "0", "--size", "560x420", "--focal-px", std::to_string(kFocalPx),
+             "--fps", "10", "--seed", "3"});
+  ASSERT_TRUE(sim.WaitReady(30000)) << sim.output();
+  const std::string dir = MakeTempDir("ptzcald-ip-");
+  DaemonProcess daemon(dir, "[ptz]\ndriver = \"onvif\"\nurl = \"" + sim.onvif_url() +
+                                "\"\nusername = \"admin\"\npassword = \"secret\"\n\n[frames]\nsource = \"rtsp\"\nurl = \"" +
+                                sim.rtsp_url() + "\"\n\n[recalibration]\nmax_focal_change = 0.5\n");
+  ASSERT_TRUE(daemon.Start()) << daemon.log();
+  JsonClient c;
+  ASSERT_TRUE(c.Connect(daemon.socket_path()));
+  auto status = c.Call({{"command", "status"}});
+  ASSERT_TRUE(status);
+  EXPECT_EQ((*status)["device_error"], "") << status->dump() << "\n" << daemon.log();
+  EXPECT_EQ((*status)["frames"].get<std::string>().rfind("rtsp[", 0), 0u) << status->dump();
+  const auto t0 = std::chrono::steady_clock::now();
+  const json done = RunJob(c, {0.0}, 240000);
+  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(done.value("state", ""), "done") << done.dump() << "\n" << daemon.log();
+  EXPECT_TRUE(MapsGstreamer(daemon.pid())) << "frames came over RTSP without GStreamer?";
+  auto cal = c.Call({{"command", "calibration"}});
+  ASSERT_TRUE(cal && (*cal)["class"] == "REPLY") << (cal ? cal->dump() : "");
+  const json& zooms = (*cal)["calibration"]["zooms"];
+  ASSERT_EQ(zooms.size(), 1u) << cal->dump();
+  const double fx = zooms[0]["fx"];
+  std::printf("recalibration over ONVIF + RTSP: fx %.2f px (truth %.1f, error %.3f%%) in %.1f s\n", fx, kFocalPx,
+              100.0 * (fx / kFocalPx - 1.0), took_s);
+  EXPECT_NEAR(fx / kFocalPx, 1.0, 0.01) << zooms[0].dump();
+  EXPECT_NEAR(zooms[0]["cx"].get<double>(), 280.0, 6.0) << zooms[0].dump();
+  EXPECT_NEAR(zooms[0]["cy"].get<double>(), 210.0, 6.0) << zooms[0].dump();
+  c.Close();
+  EXPECT_TRUE(daemon.Stop()) << daemon.log();
+  std::filesystem::remove_all(dir);
+}
+
+// A daemon whose frames do not come over RTSP never maps GStreamer.
+TEST(IpCamera, GstreamerIsLoadedOnlyForRtspFrames) {
+  const std::string dir = MakeTempDir("ptzcald-nogst-");
+  DaemonProcess daemon(dir);
+  ASSERT_TRUE(daemon.Start()) << daemon.log();
+  JsonClient c;
+  ASSERT_TRUE(c.Connect(daemon.socket_path()));
+  ASSERT_TRUE(c.Call({{"command", "status"}}));
+  EXPECT_FALSE(MapsGstreamer(daemon.pid()));
+  c.Close();
+  EXPECT_TRUE(daemon.Stop()) << daemon.log();
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace ptzcal::testing
