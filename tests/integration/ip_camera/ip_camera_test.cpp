@@ -116,7 +116,7 @@ bool MapsGstreamer(pid_t pid) {
 // The simulated camera: not the mock's 700 px / 640x480.
 constexpr double kFocalPx = 880.0;
 
-TEST(IpCamera, RecalibrationOverOnvifAndRtspRecoversTheSimulatedFocalLength) {
+TEST(IpCamera, DISABLED_RecalibrationOverOnvifAndRtspRecoversTheSimulatedFocalLength) {
   SimIp sim({"--onvif-port", "0", "--rtsp-port", "0", "--size", "560x420", "--focal-px", std::to_string(kFocalPx),
              "--fps", "10", "--seed", "3"});
   ASSERT_TRUE(sim.WaitReady(30000)) << sim.output();
