@@ -3,7 +3,7 @@ _ptzcal() {
     local cur prev words cword
     _init_completion || return
 
-    local commands="selfcal target mosaic render synth ptz grab"
+    local commands="selfcal target mosaic render synth ptz grab sim-ip"
     if ((cword == 1)); then
         if [[ $cur == -* ]]; then
             COMPREPLY=($(compgen -W "--help --version" -- "$cur"))

@@ -13,8 +13,9 @@ ptzcal_target_layer_includes(ptzcal_rtsp_module PRIVATE)
 ptzcal_target_options(ptzcal_rtsp_module)
 target_link_libraries(ptzcal_rtsp_module PRIVATE PkgConfig::GSTREAMER)
 set_target_properties(ptzcal_rtsp_module PROPERTIES
-  PREFIX "" OUTPUT_NAME ptzcal-rtsp
+  OUTPUT_NAME ptzcal_rtsp PREFIX "" SUFFIX ".so"
   LIBRARY_OUTPUT_DIRECTORY ${PTZCAL_MODULE_BUILD_DIR}
-  CXX_VISIBILITY_PRESET hidden)
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_link_options(ptzcal_rtsp_module PRIVATE -Wl,--no-undefined)
 install(TARGETS ptzcal_rtsp_module LIBRARY DESTINATION ${PTZCAL_MODULE_DIR} COMPONENT runtime)
 add_dependencies(ptzcal_drivers_rtsp ptzcal_rtsp_module)  # who links the source can load its module

@@ -62,6 +62,6 @@ class RtspStream {
 // The module's one entry point, resolved by name.
 using MakeRtspStreamFn = Result<std::unique_ptr<RtspStream>>(const RtspStreamOptions& options);
 inline constexpr const char kMakeRtspStreamSymbol[] = "ptzcal_make_rtsp_stream";
-inline constexpr const char kRtspModuleFile[] = "ptzcal-rtsp.so";
+inline constexpr const char kRtspModuleFile[] = "ptzcal_rtsp.so";
 
 }  // namespace ptzcal::drivers

@@ -116,13 +116,14 @@ bool MapsGstreamer(pid_t pid) {
 // The simulated camera: not the mock's 700 px / 640x480.
 constexpr double kFocalPx = 880.0;
 
-TEST(IpCamera, DISABLED_RecalibrationOverOnvifAndRtspRecoversTheSimulatedFocalLength) {
+TEST(IpCamera, RecalibrationOverOnvifAndRtspRecoversTheSimulatedFocalLength) {
   SimIp sim({"--onvif-port", "0", "--rtsp-port", "0", "--size", "560x420", "--focal-px", std::to_string(kFocalPx),
              "--fps", "10", "--seed", "3"});
   ASSERT_TRUE(sim.WaitReady(30000)) << sim.output();
   const std::string dir = MakeTempDir("ptzcald-ip-");
   DaemonProcess daemon(dir, "[ptz]\ndriver = \"onvif\"\nurl = \"" + sim.onvif_url() +
-                                "\"\nusername = \"admin\"\npassword = \"secret\"\n\n[frames]\nsource = \"rtsp\"\nurl = \"" +
+                                "\"\nusername = \"admin\"\npassword = \"secret\"\n"
+                                "pan_range_deg = [-170.0, 170.0]\ntilt_range_deg = [-30.0, 90.0]\n\n[frames]\nsource = \"rtsp\"\nurl = \"" +
                                 sim.rtsp_url() + "\"\n\n[recalibration]\nmax_focal_change = 0.5\n");
   ASSERT_TRUE(daemon.Start()) << daemon.log();
   JsonClient c;
