@@ -142,7 +142,8 @@ TEST(IpCamera, RecalibrationOverOnvifAndRtspRecoversTheSimulatedFocalLength) {
   const json& zooms = (*cal)["calibration"]["zooms"];
   ASSERT_EQ(zooms.size(), 1u) << cal->dump();
   const double fx = zooms[0]["fx"];
-  std::printf("recalibration over ONVIF + RTSP: fx %.2f px (truth %.1f, error %.3f%%) in %.1f s\n", fx, kFocalPx,
+  std::printf("%s\n", zooms[0].dump().c_str());
+  std::printf("recalibration over ONVIF + RTSP: fx %.3f px (truth %.1f, error %.3f%%) in %.1f s\n", fx, kFocalPx,
               100.0 * (fx / kFocalPx - 1.0), took_s);
   EXPECT_NEAR(fx / kFocalPx, 1.0, 0.01) << zooms[0].dump();
   EXPECT_NEAR(zooms[0]["cx"].get<double>(), 280.0, 6.0) << zooms[0].dump();
