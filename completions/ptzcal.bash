@@ -30,6 +30,8 @@ _ptzcal() {
         --loss) COMPREPLY=($(compgen -W "none huber: cauchy:" -- "$cur")); return ;;
         --driver) COMPREPLY=($(compgen -W "pelco-d visca visca-ip uvc cia402 onvif" -- "$cur")); return ;;
         --simulate) COMPREPLY=($(compgen -W "pelco-d visca" -- "$cur")); return ;;
+        --auth) COMPREPLY=($(compgen -W "ws-security http-digest either none" -- "$cur")); return ;;
+        --encoding) COMPREPLY=($(compgen -W "mjpeg h264" -- "$cur")); return ;;
         --rs485) COMPREPLY=($(compgen -W "off kernel echo auto" -- "$cur")); return ;;
     esac
 
@@ -60,6 +62,10 @@ _ptzcal() {
             else
                 COMPREPLY=($(compgen -W "status move-abs move-rel move-cont stop home" -- "$cur"))
             fi
+            ;;
+        sim-ip)
+            [[ $cur == -* ]] && COMPREPLY=($(compgen -W "--bind --onvif-port --rtsp-port --username --password --auth
+                --size --focal-px --focal-tele-px --fps --encoding --noise --seed --duration-s --help" -- "$cur"))
             ;;
         *)
             [[ $cur == -* ]] && COMPREPLY=($(compgen -W "--help" -- "$cur"))

@@ -53,6 +53,9 @@ expect "ptzctl log-level de" _ptzctl debug
 expect "ptzcal sel" _ptzcal selfcal
 expect "ptzcal --ver" _ptzcal --version
 expect "ptzcal selfcal --met" _ptzcal --method
+expect "ptzcal sim-" _ptzcal sim-ip
+expect "ptzcal sim-ip --rtsp" _ptzcal --rtsp-port
+expect "ptzcal sim-ip --encoding " _ptzcal h264
 expect "ptzcal selfcal --method pan-tilt-c" _ptzcal pan-tilt-closed-form
 expect "ptzcal selfcal --matches m.json --format ros" _ptzcal ros-camera-info
 expect "ptzcal ptz --driver pel" _ptzcal pelco-d

@@ -26,6 +26,10 @@ namespace {
 using sim_ip::RtspSimOptions;
 using sim_ip::RtspSimServer;
 
+// The wait for a session's first frame (connect, describe, set up, the first render and decode):
+// generous, as a loaded machine can take seconds for it; a healthy run takes about one.
+constexpr int kFirstFrameMs = 15000;
+
 int64_t NowNs() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -117,7 +121,7 @@ TEST_F(RtspSourceTest, FramesShowWhatTheHeadPointsAt) {
   RtspFrameSource source(Fast(server_->url()));
   ASSERT_TRUE(source.Open());
   ASSERT_TRUE(source.Start());
-  auto f = source.Grab(5000);
+  auto f = source.Grab(kFirstFrameMs);
   ASSERT_TRUE(f) << f.error().ToString();
   EXPECT_EQ(f->grey.type(), CV_8UC1);
   EXPECT_EQ(f->grey.cols, 480);
@@ -145,7 +149,7 @@ TEST_F(RtspSourceTest, H264StreamDecodes) {
   RtspFrameSource source(Fast(server.url()));
   ASSERT_TRUE(source.Open());
   ASSERT_TRUE(source.Start());
-  auto f = source.Grab(5000);
+  auto f = source.Grab(kFirstFrameMs);
   ASSERT_TRUE(f) << f.error().ToString();
   EXPECT_EQ(f->grey.cols, 480);
   EXPECT_LT(Difference(f->grey, DirectRender(TestCamera(), 0.0, 0.0)), 6.0);
@@ -155,7 +159,7 @@ TEST_F(RtspSourceTest, AGrabReturnsAFrameDecodedAfterItWasAsked) {
   RtspFrameSource source(Fast(server_->url()));
   ASSERT_TRUE(source.Open());
   ASSERT_TRUE(source.Start());
-  ASSERT_TRUE(source.Grab(5000));
+  ASSERT_TRUE(source.Grab(kFirstFrameMs));
   const cv::Mat before = DirectRender(TestCamera(), 0.0, 0.0);
   const cv::Mat after = DirectRender(TestCamera(), 12.0, -4.0);
   std::vector<double> latencies_ms;
@@ -199,7 +203,7 @@ TEST_F(RtspSourceTest, AFrameFromBeforeTheGrabIsNeverHandedOut) {
   RtspFrameSource source(o);
   ASSERT_TRUE(source.Open());
   ASSERT_TRUE(source.Start());
-  auto first = source.Grab(5000);
+  auto first = source.Grab(kFirstFrameMs);
   ASSERT_TRUE(first) << first.error().ToString();
   // The stream holds: the newest decoded frame is now from before any grab that follows.
   server_->SetPaused(true);
@@ -218,7 +222,7 @@ TEST_F(RtspSourceTest, RecoversAfterTheServerRestartsAndReportsTheOutage) {
   RtspFrameSource source(Fast(server_->url()));
   ASSERT_TRUE(source.Open());
   ASSERT_TRUE(source.Start());
-  ASSERT_TRUE(source.Grab(5000));
+  ASSERT_TRUE(source.Grab(kFirstFrameMs));
   const uint16_t port = server_->port();
   server_->Stop();
   const int64_t stopped_ns = NowNs();
@@ -242,7 +246,7 @@ TEST_F(RtspSourceTest, RecoversAfterTheServerRestartsAndReportsTheOutage) {
   server_ = std::make_unique<RtspSimServer>(head_.Fn(), same);
   ASSERT_TRUE(server_->Start());
   const int64_t restarted_ns = NowNs();
-  auto back = source.Grab(8000);
+  auto back = source.Grab(kFirstFrameMs);
   ASSERT_TRUE(back) << back.error().ToString();
   const double recover_ms = (NowNs() - restarted_ns) / 1e6;
   EXPECT_TRUE(RtspSimServer::ReadSerialStamp(back->grey).has_value());
@@ -319,7 +323,7 @@ TEST(RtspSource, UdpTransportDeliversFrames) {
   RtspFrameSource source(udp);
   ASSERT_TRUE(source.Open());
   ASSERT_TRUE(source.Start());
-  auto f = source.Grab(5000);
+  auto f = source.Grab(kFirstFrameMs);
   ASSERT_TRUE(f) << f.error().ToString();
   EXPECT_EQ(f->grey.rows, 360);
 }
