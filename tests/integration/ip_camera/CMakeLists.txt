@@ -3,7 +3,7 @@
 # the frames come over RTSP.
 ptzcal_add_test(ip_camera_test
   SRCS ip_camera_test.cpp
-  DEPS ptzcal_daemon_fixture
+  DEPS ptzcal_daemon_fixture ptzcal_onvif_sim ptzcal_tools_rtsp_sim
   LABELS integration
   TIMEOUT 300)
 add_dependencies(ip_camera_test ptzcald ptzcal)

@@ -18,6 +18,9 @@
 #include <thread>
 
 #include "tests/integration/daemon/daemon_fixture.h"
+#include "tools/onvif_sim/onvif_sim_server.h"
+#include "tools/onvif_sim/simulated_head.h"
+#include "tools/rtsp_sim/rtsp_sim_server.h"
 
 namespace ptzcal::testing {
 namespace {
@@ -149,6 +152,75 @@ TEST(IpCamera, RecalibrationOverOnvifAndRtspRecoversTheSimulatedFocalLength) {
   EXPECT_NEAR(zooms[0]["cx"].get<double>(), 280.0, 6.0) << zooms[0].dump();
   EXPECT_NEAR(zooms[0]["cy"].get<double>(), 210.0, 6.0) << zooms[0].dump();
   c.Close();
+  EXPECT_TRUE(daemon.Stop()) << daemon.log();
+  std::filesystem::remove_all(dir);
+}
+
+// The stream drops in the middle of a recalibration: status says so in device_error while it
+// lasts; the server comes back at once, the source reconnects within the grab timeout and the job
+// finishes.
+TEST(IpCamera, AStreamThatDropsDuringAJobShowsInStatus) {
+  sim_ip::SimulatedHead head;
+  sim_ip::RtspSimOptions ro;
+  ro.camera.image_size = {480, 360};
+  ro.camera.focal_wide_px = 600.0;
+  ro.camera.cx = 240.0;
+  ro.camera.cy = 180.0;
+  ro.fps = 10;
+  auto pose = [&head] {
+    const auto st = head.State();
+    return drivers::TruePose{st.pan_deg, st.tilt_deg, st.zoom};
+  };
+  auto stream = std::make_unique<sim_ip::RtspSimServer>(pose, ro);
+  ASSERT_TRUE(stream->Start());
+  sim_ip::OnvifSimServer onvif(head);
+  onvif.SetStreamUri(stream->url());
+  ASSERT_TRUE(onvif.Start());
+  const std::string dir = MakeTempDir("ptzcald-ip-drop-");
+  DaemonProcess daemon(dir, "[ptz]\ndriver = \"onvif\"\nurl = \"" + onvif.device_url() +
+                                "\"\nusername = \"admin\"\npassword = \"secret\"\n"
+                                "pan_range_deg = [-170.0, 170.0]\ntilt_range_deg = [-30.0, 90.0]\n\n[frames]\nsource = \"rtsp\"\nurl = \"" +
+                                stream->url() + "\"\ngrab_timeout_ms = 4000\n");
+  ASSERT_TRUE(daemon.Start()) << daemon.log();
+  JsonClient c, watcher;
+  ASSERT_TRUE(c.Connect(daemon.socket_path()));
+  ASSERT_TRUE(watcher.Connect(daemon.socket_path()));
+  auto r = c.Call({{"command", "recalibrate"}, {"zooms", {0.0}}});
+  ASSERT_TRUE(r && (*r)["class"] == "REPLY") << (r ? r->dump() : "");
+  // Frames flow once the job has grabbed its first one.
+  for (int i = 0; i < 100; ++i) {
+    auto e = c.Next(30000);
+    ASSERT_TRUE(e) << daemon.log();
+    if ((*e)["class"] == "PROGRESS" && (*e)["stage"] == "capture" && e->value("step", 0) >= 2) break;
+  }
+  const uint16_t port = stream->port();
+  stream->Stop();
+  std::string shown;
+  for (int i = 0; i < 100 && shown.find("frames: rtsp stream") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    auto st = watcher.Call({{"command", "status"}});
+    ASSERT_TRUE(st) << daemon.log();
+    shown = (*st)["device_error"].get<std::string>();
+  }
+  EXPECT_NE(shown.find("frames: rtsp stream"), std::string::npos) << shown << "\n" << daemon.log();
+  EXPECT_NE(shown.find("reconnecting"), std::string::npos) << shown;
+  std::printf("status.device_error while the stream is down: %s\n", shown.c_str());
+  ro.port = port;
+  stream = std::make_unique<sim_ip::RtspSimServer>(pose, ro);
+  ASSERT_TRUE(stream->Start());
+  // The job ends one way or the other; the daemon answers throughout.
+  for (;;) {
+    auto e = c.Next(240000);
+    ASSERT_TRUE(e) << daemon.log();
+    if ((*e)["class"] == "JOB" && (*e)["state"] != "running") {
+      std::printf("the job: %s\n", e->dump().c_str());
+      // The stream came back within the grab timeout: the job went on and finished.
+      EXPECT_EQ((*e)["state"], "done") << e->dump() << "\n" << daemon.log();
+      break;
+    }
+  }
+  c.Close();
+  watcher.Close();
   EXPECT_TRUE(daemon.Stop()) << daemon.log();
   std::filesystem::remove_all(dir);
 }
