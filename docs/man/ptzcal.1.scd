@@ -73,6 +73,15 @@ never silently changes a calibration.
 *grab*
 	Capture frames from a V4L2 camera to PNG files.
 
+*sim-ip* [*--onvif-port* _N_] [*--rtsp-port* _N_] [*--focal-px* _F_] [*--size* _WxH_]
+	Run a simulated IP PTZ camera until interrupted: an ONVIF server (device, media
+	and PTZ services) and an RTSP stream of what its head points at, rendered from a
+	synthetic scene, over one simulated head. Prints both URLs and a *ptzcald.toml*
+	snippet (*driver = "onvif"*, *source = "rtsp"*). Other options: *--bind* _ADDR_,
+	*--username*, *--password*, *--auth* *ws-security*|*http-digest*|*either*|*none*,
+	*--focal-tele-px* _F_, *--fps* _N_, *--encoding* *mjpeg*|*h264*, *--noise* _S_,
+	*--seed* _N_, *--duration-s* _S_.
+
 # EXIT STATUS
 
 *0*	success++
