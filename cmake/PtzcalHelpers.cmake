@@ -189,3 +189,23 @@ function(ptzcal_add_benchmark name)
   endif()
   ptzcal_target_options(${name})
 endfunction()
+
+# ptzcal_add_module(NAME SRCS ... DEPS ...): a shared module, loaded with dlopen on first use
+# (base/module_loader.h), so that what it links (OpenCV, Ceres) is not mapped at a program's
+# start. Built into the build tree's module directory (where tests and benchmarks find it) and
+# installed into <libdir>/ptzcal/. Only its entry points are exported: the static archives it
+# folds in stay private to it (--exclude-libs), and an unresolved symbol fails the link.
+function(ptzcal_add_module name)
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS" ${ARGN})
+  add_library(${name} MODULE ${ARG_SRCS})
+  ptzcal_target_layer_includes(${name} PRIVATE)
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  set_target_properties(${name} PROPERTIES
+    PREFIX ""
+    LIBRARY_OUTPUT_DIRECTORY ${PTZCAL_MODULE_BUILD_DIR}
+    CXX_VISIBILITY_PRESET hidden
+    VISIBILITY_INLINES_HIDDEN ON)
+  target_link_options(${name} PRIVATE -Wl,--no-undefined -Wl,--exclude-libs,ALL -Wl,--as-needed)
+  ptzcal_target_options(${name})
+  install(TARGETS ${name} LIBRARY DESTINATION ${PTZCAL_MODULE_DIR})
+endfunction()

@@ -1,21 +1,20 @@
 // FrameSource: where the daemon's calibration frames come from (V4L2 capture, the mock camera's
-// renderer). Frames arrive as 8-bit grey (what the front end works on) and, when asked for, BGR.
+// renderer). Frames arrive as 8-bit grey (drivers::Image, a plain buffer) (what the front end works on) and, when asked for, BGR.
 #pragma once
-
-#include <opencv2/core/mat.hpp>
 
 #include <cstdint>
 #include <string>
 
 #include "drivers/common/driver_error.h"
+#include "drivers/common/image.h"
 
 namespace ptzcal::drivers {
 
 struct Frame {
   uint64_t sequence = 0;       // as the device counts; gaps are drops
   int64_t timestamp_ns = 0;    // CLOCK_MONOTONIC
-  cv::Mat grey;                // CV_8UC1, always set
-  cv::Mat bgr;                 // CV_8UC3, empty unless the source was configured to produce it
+  Image grey;                  // 1 channel, always set
+  Image bgr;                   // 3 channels (B, G, R), empty unless the source was configured to produce it
 };
 
 struct FrameSourceStats {

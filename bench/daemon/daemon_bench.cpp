@@ -54,6 +54,35 @@ long StatusKb(pid_t pid, const char* key) {
   return -1;
 }
 
+// The mapped shared objects of a process (/proc/PID/maps), and how many of them match `part`.
+struct Mappings {
+  int shared_objects = 0;
+  int matching = 0;
+};
+Mappings SharedObjects(pid_t pid, const std::string& part) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/maps");
+  std::vector<std::string> seen;
+  std::string line;
+  Mappings m;
+  while (std::getline(f, line)) {
+    const size_t slash = line.find('/');
+    if (slash == std::string::npos) continue;
+    const std::string path = line.substr(slash);
+    if (path.find(".so") == std::string::npos || std::find(seen.begin(), seen.end(), path) != seen.end()) continue;
+    seen.push_back(path);
+    ++m.shared_objects;
+    if (path.find(part) != std::string::npos) ++m.matching;
+  }
+  return m;
+}
+
+std::string LoadAverage() {
+  std::ifstream f("/proc/loadavg");
+  std::string one, five, fifteen;
+  f >> one >> five >> fifteen;
+  return one + " " + five + " " + fifteen;
+}
+
 double Percentile(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
   return v[static_cast<size_t>(p * (v.size() - 1))];
@@ -118,22 +147,46 @@ class Daemon {
 };
 
 struct Footprint {
-  double ready_ms = -1;
+  double ready_ms = -1;      // the median of the starts
+  double ready_min_ms = -1;
   double idle_rss_mb = -1;
+  double idle_anon_mb = -1, idle_file_mb = -1;  // RssAnon, RssFile
+  int idle_shared_objects = -1;
+  int idle_heavy_objects = -1;  // libopencv*, ptzcal_vision.so, ptzcal_mock_camera.so mapped at idle
+  int recal_heavy_objects = -1;
   double idle_cpu_percent = -1;
   double p50_us = -1, p99_us = -1;
   double recal_s = -1, recal_peak_rss_mb = -1;
   bool ok = false;
 };
 
+int HeavyObjects(pid_t pid) {
+  return SharedObjects(pid, "libopencv").matching + SharedObjects(pid, "ptzcal_vision.so").matching +
+         SharedObjects(pid, "ptzcal_mock_camera.so").matching + SharedObjects(pid, "libceres").matching;
+}
+
+constexpr int kStarts = 7;  // READY is the median of this many starts (the machine may be shared)
+
 Footprint Measure(const std::string& binary, const std::string& toml, bool round_trips, bool recalibrate) {
   Footprint f;
   const std::string dir = ptzcal::testing::MakeTempDir("ptzcald-bench-");
+  std::vector<double> ready;
+  for (int i = 0; i + 1 < kStarts; ++i) {
+    const std::string sub = dir + "/start" + std::to_string(i);
+    std::filesystem::create_directories(sub);
+    Daemon d(binary, sub, toml);
+    if (const double ms = d.Start(); ms >= 0) ready.push_back(ms);
+  }
   {
     Daemon d(binary, dir, toml);
-    f.ready_ms = d.Start();
+    const double last_ready_ms = d.Start();
+    if (last_ready_ms >= 0) ready.push_back(last_ready_ms);
+    if (!ready.empty()) {
+      f.ready_ms = Percentile(ready, 0.5);
+      f.ready_min_ms = *std::min_element(ready.begin(), ready.end());
+    }
     JsonClient c;
-    if (f.ready_ms < 0 || !c.Connect(d.socket_path())) {
+    if (last_ready_ms < 0 || !c.Connect(d.socket_path())) {
       std::fprintf(stderr, "%s did not start:\n%s\n", binary.c_str(), d.log().c_str());
       std::filesystem::remove_all(dir);
       return f;
@@ -158,6 +211,10 @@ Footprint Measure(const std::string& binary, const std::string& toml, bool round
     sleep(5);
     f.idle_cpu_percent = 100.0 * (CpuSeconds(d.pid()) - cpu0) / std::chrono::duration<double>(Clock::now() - i0).count();
     f.idle_rss_mb = StatusKb(d.pid(), "VmRSS:") / 1024.0;
+    f.idle_anon_mb = StatusKb(d.pid(), "RssAnon:") / 1024.0;
+    f.idle_file_mb = StatusKb(d.pid(), "RssFile:") / 1024.0;
+    f.idle_shared_objects = SharedObjects(d.pid(), "").shared_objects;
+    f.idle_heavy_objects = HeavyObjects(d.pid());
     if (recalibrate) {
       const auto r0 = Clock::now();
       auto r = c.Call({{"command", "recalibrate"}, {"zooms", {0.0}}});
@@ -171,6 +228,7 @@ Footprint Measure(const std::string& binary, const std::string& toml, bool round
         }
       }
       f.recal_peak_rss_mb = StatusKb(d.pid(), "VmHWM:") / 1024.0;
+      f.recal_heavy_objects = HeavyObjects(d.pid());
     }
     f.ok = true;
   }
@@ -190,24 +248,40 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i)
     if (std::string(argv[i]) == "--no-recalibration") recalibrate = false;
   const std::string bin = PTZCAL_BINARY_DIR;
+  const std::string load_before = LoadAverage();
   const Footprint mock = Measure(bin + "/daemon/ptzcald/ptzcald", "", true, recalibrate);
   const Footprint real = Measure(bin + "/bench/daemon/ptzcald_v4l2_fake",
                                  "[ptz]\ndriver = \"pelco-d\"\nsimulate = \"pelco-d\"\n"
                                  "[frames]\nsource = \"v4l2\"\ndevice = \"/dev/video0\"\n",
                                  false, false);
-  std::printf("ptzcald footprint (Release; idle = 5 s without requests after 20 status/position)\n");
+  std::printf("ptzcald footprint (Release; idle = 5 s without requests after 20 status/position;\n"
+              "READY = median (min) of %d starts; load average %s before, %s after)\n",
+              kStarts, load_before.c_str(), LoadAverage().c_str());
   std::printf("%-46s %13s   %s\n", "measure", "value", "target");
-  Row("real driver (Pelco-D on a pty, fake V4L2): READY", real.ready_ms, "ms", "<= 100 ms");
+  char text[128];
+  auto ready = [&](const char* what, const Footprint& f) {
+    std::snprintf(text, sizeof text, "<= 100 ms (min %.1f ms)", f.ready_min_ms);
+    Row(what, f.ready_ms, "ms", text);
+  };
+  auto split = [&](const char* what, const Footprint& f) {
+    std::snprintf(text, sizeof text, "anonymous %.1f MB, file-backed %.1f MB", f.idle_anon_mb, f.idle_file_mb);
+    Row(what, f.idle_shared_objects, "", text);
+    Row("  of them OpenCV, Ceres or a ptzcal module", f.idle_heavy_objects, "", "0 (loaded on first use)");
+  };
+  ready("real driver (Pelco-D on a pty, fake V4L2): READY", real);
   Row("real driver: idle RSS", real.idle_rss_mb, "MB", "<= 25 MB");
+  split("real driver: shared objects mapped at idle", real);
   Row("real driver: idle CPU", real.idle_cpu_percent, "%", "0");
-  Row("mock (640x480): READY after exec", mock.ready_ms, "ms", "<= 100 ms");
+  ready("mock (640x480): READY after exec", mock);
   Row("mock: idle RSS", mock.idle_rss_mb, "MB", "<= 40 MB");
+  split("mock: shared objects mapped at idle", mock);
   Row("mock: idle CPU", mock.idle_cpu_percent, "%", "0");
   Row("mock: status round trip p50 (10,000 requests)", mock.p50_us, "us", "");
   Row("mock: status round trip p99", mock.p99_us, "us", "");
   if (recalibrate) {
     Row("mock: recalibration wall time, one zoom", mock.recal_s, "s", "");
     Row("mock: peak RSS during the recalibration", mock.recal_peak_rss_mb, "MB", "(printed beside the idle RSS)");
+    Row("mock: OpenCV/Ceres/module objects after it", mock.recal_heavy_objects, "", "> 0 (loaded by the job)");
   }
   return mock.ok && real.ok ? 0 : 1;
 }

@@ -8,6 +8,7 @@
 
 #include <vector>
 
+#include "drivers/common/image_cv.h"
 #include "drivers/v4l2/pixel_format.h"
 #include "drivers/v4l2/v4l2_capture.h"
 #include "tests/support/v4l2/fake_v4l2_io.h"
@@ -27,11 +28,11 @@ std::vector<uint8_t> YuyvFrame() {
 void BM_YuyvToGrey1080p(benchmark::State& state) {
   const auto data = YuyvFrame();
   const PixelLayout layout{V4L2_PIX_FMT_YUYV, kW, kH, 2 * kW};
-  cv::Mat grey;
+  Image grey;
   for (auto _ : state) {
     auto r = ConvertFrame(layout, data, &grey, nullptr);
     benchmark::DoNotOptimize(r);
-    benchmark::DoNotOptimize(grey.data);
+    benchmark::DoNotOptimize(grey.pixels.data());
   }
 }
 BENCHMARK(BM_YuyvToGrey1080p)->Unit(benchmark::kMillisecond)->Repetitions(9)->ReportAggregatesOnly(true);
@@ -39,11 +40,11 @@ BENCHMARK(BM_YuyvToGrey1080p)->Unit(benchmark::kMillisecond)->Repetitions(9)->Re
 void BM_YuyvToGreyAndBgr1080p(benchmark::State& state) {
   const auto data = YuyvFrame();
   const PixelLayout layout{V4L2_PIX_FMT_YUYV, kW, kH, 2 * kW};
-  cv::Mat grey, bgr;
+  Image grey, bgr;
   for (auto _ : state) {
     auto r = ConvertFrame(layout, data, &grey, &bgr);
     benchmark::DoNotOptimize(r);
-    benchmark::DoNotOptimize(bgr.data);
+    benchmark::DoNotOptimize(bgr.pixels.data());
   }
 }
 BENCHMARK(BM_YuyvToGreyAndBgr1080p)->Unit(benchmark::kMillisecond)->Repetitions(9)->ReportAggregatesOnly(true);
@@ -51,7 +52,7 @@ BENCHMARK(BM_YuyvToGreyAndBgr1080p)->Unit(benchmark::kMillisecond)->Repetitions(
 void BM_Nv12ToGreyAndBgr1080p(benchmark::State& state) {
   std::vector<uint8_t> data(kW * kH * 3 / 2, 128);
   const PixelLayout layout{V4L2_PIX_FMT_NV12, kW, kH, kW};
-  cv::Mat grey, bgr;
+  Image grey, bgr;
   for (auto _ : state) {
     auto r = ConvertFrame(layout, data, &grey, &bgr);
     benchmark::DoNotOptimize(r);
@@ -60,11 +61,12 @@ void BM_Nv12ToGreyAndBgr1080p(benchmark::State& state) {
 BENCHMARK(BM_Nv12ToGreyAndBgr1080p)->Unit(benchmark::kMillisecond)->Repetitions(9)->ReportAggregatesOnly(true);
 
 void BM_MjpegToGrey1080p(benchmark::State& state) {
-  cv::Mat image = testing::FakeTestPattern(0, kW, kH);
+  const Image pattern = testing::FakeTestPattern(0, kW, kH);
+  const cv::Mat image = AsMat(pattern);
   std::vector<uint8_t> jpeg;
   cv::imencode(".jpg", image, jpeg, {cv::IMWRITE_JPEG_QUALITY, 90});
   const PixelLayout layout{V4L2_PIX_FMT_MJPEG, kW, kH, 0};
-  cv::Mat grey;
+  Image grey;
   for (auto _ : state) {
     auto r = ConvertFrame(layout, jpeg, &grey, nullptr);
     benchmark::DoNotOptimize(r);
@@ -81,7 +83,7 @@ void BM_CaptureLoopAgainstFake(benchmark::State& state) {
   testing::FakeV4l2Options fo;
   fo.formats = {{V4L2_PIX_FMT_GREY, {{w, h}}}};
   testing::FakeV4l2Io fake(fo);
-  const cv::Mat image = testing::FakeTestPattern(0, w, h);
+  const Image image = testing::FakeTestPattern(0, w, h);
   fake.SetFrameGenerator([&](uint64_t, int, int) { return image; });
   V4l2CaptureOptions o;
   o.buffer_count = 4;

@@ -6,6 +6,7 @@
 #include "calib/core/rotation.h"
 #include "calib/vision/features.h"
 #include "calib/vision/robust_homography.h"
+#include "drivers/common/image_cv.h"
 
 namespace ptzcal::daemon {
 
@@ -15,11 +16,11 @@ std::expected<DriftMeasurement, std::string> MeasureDrift(const DriftInput& in) 
   namespace v = calib::vision;
   v::FeatureOptions fo;
   fo.max_features = 1500;
-  auto f0 = v::DetectFeatures(in.before, fo);
-  auto f1 = v::DetectFeatures(in.after, fo);
+  auto f0 = v::DetectFeatures(drivers::AsMat(in.before), fo);
+  auto f1 = v::DetectFeatures(drivers::AsMat(in.after), fo);
   if (!f0 || !f1) return std::unexpected("features: " + (f0 ? f1.error() : f0.error()).ToString());
   v::RobustHomographyOptions ro;
-  ro.image_size = {in.before.cols, in.before.rows};
+  ro.image_size = {in.before.width, in.before.height};
   // A drifted calibration must not be hidden by the robust fit itself: the homography only selects
   // consistent matches (movers, mismatches); the prediction is compared on those.
   ro.max_median_px = 10.0;

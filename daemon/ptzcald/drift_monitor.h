@@ -6,33 +6,19 @@
 // matched features are and where the prediction puts them. A calibration that has drifted (a lens
 // knocked, a zoom that no longer returns to its position, an encoder that slips) shows up as a
 // disagreement well above the matching noise.
+// Inside the vision module (vision.h): the daemon reaches MeasureDrift through VisionModule.
 #pragma once
 
 #include <expected>
 #include <string>
 
-#include <opencv2/core/mat.hpp>
-
 #include <optional>
 
 #include "daemon/core/calibration_record.h"
+#include "daemon/ptzcald/vision.h"
 #include "drivers/ptz_driver.h"
 
 namespace ptzcal::daemon {
-
-struct DriftInput {
-  cv::Mat before, after;  // CV_8UC1
-  drivers::PtzPosition position_before, position_after;
-  ZoomCalibration calibration;  // at the zoom of both frames (intrinsics, distortion, encoder scales)
-  // The record's head, when it has one: the orientations then come from the whole head model
-  // (calib/head/head_model.h), not the encoder scales alone.
-  std::optional<calib::HeadGeometry> head;
-};
-
-struct DriftMeasurement {
-  double disagreement_px = 0.0;  // RMS over the inlier matches
-  int matches = 0;               // inlier matches it is computed from
-};
 
 // Errors (no measurement possible, not a drift): too little overlap or texture, a zoom change
 // between the frames, undistortion failure.

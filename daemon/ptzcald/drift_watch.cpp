@@ -4,6 +4,7 @@
 #include "daemon/core/log.h"
 #include "daemon/ptzcald/commands.h"
 #include "daemon/ptzcald/json_shapes.h"
+#include "daemon/ptzcald/vision.h"
 #include "daemon/ptzcald/zoom_query.h"
 
 namespace ptzcal::daemon {
@@ -82,7 +83,10 @@ void PollMonitor(ServerState& s) {
         DriftInput in{w.before.grey, a.frame->grey, w.position_before, p, cal->calibration, std::nullopt};
         if (s.store.current()->head) in.head = s.store.current()->head->geometry;
         s.compute.Post([&s, in] {
-          auto m = MeasureDrift(in);
+          // The module is loaded by the first check that needs it; a load failure is no drift.
+          auto vision = Vision();
+          auto m = vision ? (*vision)->MeasureDrift(in)
+                          : std::expected<DriftMeasurement, std::string>(std::unexpected(vision.error()));
           s.out.Post([&s, m] { OnDrift(s, m); });
         });
       });

@@ -26,23 +26,4 @@ Error FromDriver(const drivers::Error& error) {
   return {FromDriver(error.code), error.ToString()};
 }
 
-Errc FromCalib(calib::Errc code) {
-  switch (code) {
-    case calib::Errc::kNoConvergence:
-    case calib::Errc::kSolverFailure:
-    case calib::Errc::kNotPositiveDefinite:
-    case calib::Errc::kNonFinite: return Errc::kNotConverged;
-    case calib::Errc::kDegenerateMotion:
-    case calib::Errc::kDegenerateInput:
-    case calib::Errc::kTooFewPoints: return Errc::kDegenerateMotion;
-    case calib::Errc::kNotInvertible: return Errc::kRejected;
-    case calib::Errc::kInvalidArgument:
-    case calib::Errc::kParse:
-    case calib::Errc::kIo: return Errc::kInternal;
-  }
-  return Errc::kInternal;
-}
-
-Error FromCalib(const calib::Error& error) { return {FromCalib(error.code), error.ToString()}; }
-
 }  // namespace ptzcal::daemon

@@ -5,6 +5,7 @@
 
 #include "calib/imagecal/image_selfcal.h"
 #include "daemon/ptzcald/errors.h"
+#include "drivers/common/image_cv.h"
 
 namespace ptzcal::daemon {
 
@@ -23,10 +24,10 @@ std::vector<calib::ImageFrame> FrameSolverFrames(const ZoomSolveInput& input) {
   for (size_t i = 0; i < input.frames.size(); ++i) {
     const CalibrationFrame& f = input.frames[i];
     if (input.head)  // true = scale x reported + offset (docs/bundle.md)
-      frames.push_back({"pose" + std::to_string(i), f.grey, input.head->pan_scale * f.pan_deg,
+      frames.push_back({"pose" + std::to_string(i), drivers::AsMat(f.grey), input.head->pan_scale * f.pan_deg,
                         input.head->tilt_scale * f.tilt_deg + input.head->tilt_offset_deg, 0});
     else
-      frames.push_back({"pose" + std::to_string(i), f.grey, f.pan_deg, f.tilt_deg, 0});
+      frames.push_back({"pose" + std::to_string(i), drivers::AsMat(f.grey), f.pan_deg, f.tilt_deg, 0});
   }
   return frames;
 }

@@ -3,6 +3,7 @@
 // reported angles, the tracks each setting's solve used, and each setting's calibration as the
 // start. The result is the record's "head" and, with the head in the model, the settings'
 // intrinsics and distortion.
+// Inside the vision module (vision.h): the daemon reaches EstimateJobHead through VisionModule.
 #pragma once
 
 #include <expected>
@@ -12,20 +13,9 @@
 #include "calib/bundle/rotating_bundle.h"
 #include "daemon/core/calibration_record.h"
 #include "daemon/core/config.h"
+#include "daemon/ptzcald/vision.h"
 
 namespace ptzcal::daemon {
-
-struct JobSetting {
-  ZoomCalibration calibration;                        // as solved on its own
-  std::vector<std::pair<double, double>> reported;    // per frame: pan_deg, tilt_deg
-  std::vector<calib::BundleObservation> tracks;       // frame: index into `reported`
-};
-
-struct JobHead {
-  HeadRecord head;
-  std::vector<ZoomCalibration> zooms;  // the settings re-solved with the head in the model
-  double pixel_noise_px = 0.0;
-};
 
 std::expected<JobHead, std::string> EstimateJobHead(const std::vector<JobSetting>& settings, calib::ImageSize size,
                                                     const RecalibrationSection& plan, double pan_sigma_deg,

@@ -7,7 +7,7 @@
 
 #include "daemon/core/calibration_record.h"
 #include "daemon/core/config.h"
-#include "daemon/ptzcald/drift_monitor.h"
+#include "daemon/ptzcald/vision.h"
 #include "drivers/ptz_driver.h"
 
 namespace ptzcal::daemon {

@@ -12,7 +12,6 @@
 #include "daemon/core/config.h"
 #include "daemon/core/log.h"
 #include "daemon/ptzcald/calibration_store.h"
-#include "daemon/ptzcald/frame_solver.h"
 #include "daemon/ptzcald/hardware.h"
 #include "daemon/ptzcald/journal_sink.h"
 #include "daemon/ptzcald/server.h"
@@ -129,7 +128,7 @@ int PtzcaldMain(int argc, char** argv, const ptzcal::daemon::HardwareContext& co
   options.config = *config;
   options.config_path = config_path;
   options.release = kRelease;
-  Server server(std::move(options), std::move(hw->worker), std::move(*store), MakeFrameSolver());
+  Server server(std::move(options), std::move(hw->worker), std::move(*store), MakeModuleSolver());
   return server.Run();
 }
 

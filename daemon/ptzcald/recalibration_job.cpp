@@ -11,8 +11,7 @@
 #include "daemon/core/log.h"
 #include "daemon/ptzcald/errors.h"
 #include "daemon/ptzcald/head_motion.h"
-#include "daemon/ptzcald/job_head.h"
-#include "daemon/ptzcald/zoom_bootstrap.h"
+#include "daemon/ptzcald/vision.h"
 
 namespace ptzcal::daemon {
 namespace {
@@ -134,6 +133,11 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     return out;
   };
 
+  // The vision module is loaded at the first job; without it the job fails and says why.
+  auto loaded_vision = Vision();
+  if (!loaded_vision) return fail(Error{Errc::kInternal, loaded_vision.error()});
+  VisionModule& vision = **loaded_vision;
+
   // Where the head is now: it goes back there however the job ends.
   auto start = Await(worker.Call([](Devices& d) { return d.ptz->Position(); }), kDeviceCallTimeoutMs);
   if (!start) return fail(start.error());
@@ -250,9 +254,9 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     if (!*f) return std::unexpected(Prefixed("grab: ", f->error()));
     return std::move(**f);
   };
-  auto features_of = [&](const cv::Mat& grey) -> Result<calib::vision::Features> {
+  auto features_of = [&](const drivers::Image& grey) -> Result<FeaturesHandle> {
     const auto t0 = SteadyClock::now();
-    auto f = BootstrapFeatures(grey);
+    auto f = vision.BootstrapFeatures(grey);
     measure_s += since(t0);
     if (!f) return std::unexpected(Prefixed("features: ", FromCalib(f.error())));
     return std::move(*f);
@@ -268,7 +272,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
   // What the next setting starts from: the last calibrated setting's reference frame, the pose
   // it was taken at, and its calibration.
   struct Chain {
-    calib::vision::Features features;
+    FeaturesHandle features;
     drivers::PtzPosition pose;
     calib::Intrinsics intrinsics;
     calib::Distortion distortion;
@@ -298,7 +302,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     // 1. The reference frame at this zoom, the head still, and what the zoom chain measures.
     drivers::PtzPosition ref_pose;
     drivers::Frame ref_frame;
-    calib::vision::Features ref_features;
+    FeaturesHandle ref_features;
     Eigen::Vector2d principal_point;
     std::optional<double> chain_focal;
     if (!chain) {
@@ -315,12 +319,12 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       ref_pose = *at;
       ref_frame = std::move(*f);
       ref_features = std::move(*feats);
-      principal_point = calib::ImageSize{ref_frame.grey.cols, ref_frame.grey.rows}.Centre();
+      principal_point = calib::ImageSize{ref_frame.grey.width, ref_frame.grey.height}.Centre();
     } else {
       // Zoom with the head still, from the last calibrated setting; a step whose frames do not
       // match is halved (an intermediate step inserted) until they do.
       double z_cur = chain->zoom;
-      calib::vision::Features cur_features = chain->features;
+      FeaturesHandle cur_features = chain->features;
       calib::Intrinsics cur_k = chain->intrinsics;
       calib::Distortion cur_d = chain->distortion;
       double target = zoom;
@@ -335,9 +339,9 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         if (!f) return abort(Prefixed(where + ": ", f.error()));
         auto feats = features_of(f->grey);
         if (!feats) return abort(Prefixed(where + ": ", feats.error()));
-        const calib::ImageSize size{f->grey.cols, f->grey.rows};
+        const calib::ImageSize size{f->grey.width, f->grey.height};
         const auto t_measure = SteadyClock::now();
-        const ZoomStepMeasurement m = MeasureZoomStep(cur_features, *feats, size, cur_k, cur_d);
+        const ZoomStepMeasurement m = vision.MeasureZoomStep(cur_features, *feats, size, cur_k, cur_d);
         measure_s += since(t_measure);
         progress("zoom-step", ++steps, 0,
                  tagged({{"from", z_cur}, {"to", target}, {"registered", m.registered}, {"focal_ratio", m.focal_ratio},
@@ -364,7 +368,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       principal_point = {cur_k.cx, cur_k.cy};
       chain_focal = cur_k.fx;
     }
-    input.image_size = {ref_frame.grey.cols, ref_frame.grey.rows};
+    input.image_size = {ref_frame.grey.width, ref_frame.grey.height};
 
     // 2. Probe: pan, then tilt, from the reference pose, growing from kFirstProbeDeg until the
     // image moves by a useful fraction of the frame.
@@ -397,7 +401,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         auto feats = features_of(f->grey);
         if (!feats) return std::unexpected(feats.error());
         const auto t_measure = SteadyClock::now();
-        const ProbeMeasurement pm = MeasureProbe(ref_features, *feats, input.image_size, principal_point, ref_pose.pan_deg,
+        const ProbeMeasurement pm = vision.MeasureProbe(ref_features, *feats, input.image_size, principal_point, ref_pose.pan_deg,
                                                  ref_pose.tilt_deg, at->pan_deg, at->tilt_deg);
         measure_s += since(t_measure);
         nlohmann::json ev = tagged({{"axis", pan_axis ? "pan" : "tilt"}, {"angle_deg", sign * d}, {"registered", pm.registered},
@@ -539,7 +543,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                               : caps.tilt_step_deg > 0             ? caps.tilt_step_deg * quantisation
                                                                    : 0.5;
     const auto t_head = SteadyClock::now();
-    auto head = EstimateJobHead(job_settings, out.image_size, plan, pan_sigma, tilt_sigma);
+    auto head = vision.EstimateJobHead(job_settings, out.image_size, plan, pan_sigma, tilt_sigma);
     solve_s += since(t_head);
     if (cancel) return fail(kCancelledError);
     if (head) {

@@ -19,18 +19,18 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/core/mat.hpp>
-
 #include "calib/bundle/rotating_bundle.h"
 #include "daemon/core/calibration_record.h"
 #include "daemon/core/config.h"
 #include "daemon/core/error.h"
 #include "daemon/ptzcald/device_worker.h"
+#include "daemon/ptzcald/vision.h"
+#include "drivers/common/image.h"
 
 namespace ptzcal::daemon {
 
 struct CalibrationFrame {
-  cv::Mat grey;
+  drivers::Image grey;
   double pan_deg = 0.0;   // as the head reports them
   double tilt_deg = 0.0;
   double zoom = 0.0;
@@ -53,8 +53,7 @@ struct ZoomSolveInput {
   std::shared_ptr<std::vector<calib::BundleObservation>> tracks_out;
 };
 
-// Progress inside a solve: stage name, step, total.
-using SolveProgress = std::function<void(const std::string& stage, int step, int total)>;
+// Progress inside a solve (stage name, step, total): SolveProgress, vision.h.
 
 // The vision front end and the solvers, from frames to one zoom setting's calibration. Must return
 // promptly (with an error) once `cancel` becomes true. The error's code says why (not-converged,
@@ -62,6 +61,10 @@ using SolveProgress = std::function<void(const std::string& stage, int step, int
 using SolveFn = std::function<Result<ZoomCalibration>(
     const ZoomSolveInput& input, const RecalibrationSection& plan, const std::atomic<bool>& cancel,
     const SolveProgress& progress)>;
+
+// The SolveFn ptzcald uses: frame_solver.h's, through the vision module (vision.h), loaded at the
+// first solve; a module that cannot be loaded fails the solve with an "internal" error saying why.
+SolveFn MakeModuleSolver();
 
 struct PlannedPose {
   double pan_deg = 0.0;

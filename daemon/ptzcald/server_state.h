@@ -23,7 +23,7 @@
 #include "daemon/core/protocol.h"
 #include "daemon/ptzcald/calibration_store.h"
 #include "daemon/ptzcald/device_worker.h"
-#include "daemon/ptzcald/drift_monitor.h"
+#include "daemon/ptzcald/vision.h"
 #include "daemon/ptzcald/head_motion.h"
 #include "daemon/ptzcald/recalibration_job.h"
 #include "daemon/ptzcald/work_queue.h"

@@ -8,6 +8,7 @@
 //  - a zoom step: two frames at the same pose and different zoom; the pure-zoom fit x1 = s x0 + t
 //    gives the focal ratio s and the zoom centre t / (1 - s), its fixed point, which is the
 //    principal point (Kim & Hong Section 2.2: with zero rotation only the ratio is observable).
+// Inside the vision module (vision.h): the daemon reaches these through VisionModule.
 #pragma once
 
 #include <Eigen/Core>
@@ -20,36 +21,18 @@
 #include "calib/core/camera_model.h"
 #include "calib/core/distortion.h"
 #include "calib/vision/features.h"
+#include "daemon/ptzcald/vision.h"
 
 namespace ptzcal::daemon {
 
 // The features every bootstrap measurement uses (those of the self-calibration front end).
 calib::Result<calib::vision::Features> BootstrapFeatures(const cv::Mat& grey);
 
-struct ProbeMeasurement {
-  bool registered = false;
-  std::string reason;            // why not, when !registered
-  int inliers = 0;
-  Eigen::Vector2d motion_px = Eigen::Vector2d::Zero();  // image motion of the principal point
-  double motion_fraction = 0.0;  // |motion| over the frame's extent along it
-  std::optional<double> focal_px;              // motion over the reported angles' prediction
-  std::optional<double> closed_form_focal_px;  // Kim-Hong f0, when the rotation reveals it
-};
-
 // `from` at reported pose (pan0, tilt0), `to` at (pan1, tilt1), same zoom. principal_point is the
 // current estimate (the image centre at the first setting). Orientation: calib/core/rotation.h.
 ProbeMeasurement MeasureProbe(const calib::vision::Features& from, const calib::vision::Features& to,
                               calib::ImageSize size, const Eigen::Vector2d& principal_point, double pan0_deg,
                               double tilt0_deg, double pan1_deg, double tilt1_deg);
-
-struct ZoomStepMeasurement {
-  bool registered = false;
-  std::string reason;
-  int inliers = 0;
-  double focal_ratio = 1.0;                                    // f(to) / f(from)
-  Eigen::Vector2d principal_point = Eigen::Vector2d::Zero();   // the zoom centre, pixels
-  double rms_px = 0.0;                                          // of the pure-zoom fit
-};
 
 // `from` is at a calibrated setting (its intrinsics and distortion), `to` at the next zoom, the
 // head still. Registration failures (too large a step for the frames to match) are reported, not

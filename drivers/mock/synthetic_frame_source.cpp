@@ -1,13 +1,34 @@
 #include "drivers/mock/synthetic_frame_source.h"
 
-#include <opencv2/core.hpp>
-
 #include <cmath>
+#include <mutex>
 
+#include "base/module_loader.h"
 #include "calib/core/rotation.h"
-#include "calib/vision/frame_renderer.h"
+#include "drivers/mock/mock_renderer.h"
 
 namespace ptzcal::drivers {
+namespace {
+
+// The renderer module's entry point, loaded once per process and never unloaded (OpenCV keeps
+// threads and static state that must outlive every renderer).
+std::expected<MakeMockRendererFn*, std::string> MockRendererEntry() {
+  static std::mutex mutex;
+  static MakeMockRendererFn* entry = nullptr;
+  std::lock_guard lock(mutex);
+  if (entry != nullptr) return entry;
+  auto path = FindModule(kMockRendererModule, ModuleSearchDirs("PTZCAL_MODULE_DIR"));
+  if (!path) return std::unexpected(path.error());
+  auto module = LoadedModule::Open(*path);
+  if (!module) return std::unexpected(module.error());
+  auto make = module->Symbol<MakeMockRendererFn>(kMockRendererEntry);
+  if (!make) return std::unexpected(make.error());
+  module->Leak();
+  entry = *make;
+  return entry;
+}
+
+}  // namespace
 
 double SyntheticCamera::FocalAt(double zoom) const {
   if (zoom_focal_table.empty()) return focal_wide_px * std::pow(focal_tele_px / focal_wide_px, zoom);
@@ -71,14 +92,6 @@ Result<void> SyntheticFrameSource::Open() {
   if (open_) return {};
   if (const std::string bad = camera_.Validate(); !bad.empty())
     return MakeError(Errc::kInvalidArgument, "synthetic camera: " + bad);
-  if (!renderer_) {
-    calib::vision::SceneOptions scene;
-    scene.seed = camera_.scene_seed;
-    scene.panorama_width = camera_.panorama_width;
-    auto r = calib::vision::FrameRenderer::Create(scene);
-    if (!r) return MakeError(Errc::kInvalidArgument, "synthetic scene: " + r.error().ToString());
-    renderer_ = std::make_unique<calib::vision::FrameRenderer>(std::move(*r));
-  }
   open_ = true;
   return {};
 }
@@ -120,40 +133,34 @@ Result<Frame> SyntheticFrameSource::Grab(int timeout_ms) {
     }
     clock_->SleepForNs(due - now);
   }
+  if (!renderer_) {
+    // The renderer (and OpenCV with it) is loaded at the first frame, not when the camera opens.
+    auto make = MockRendererEntry();
+    if (!make) return MakeError(Errc::kNotSupported, "synthetic camera: " + make.error());
+    std::string error;
+    renderer_.reset((**make)(MockScene{camera_.scene_seed, camera_.panorama_width}, &error));
+    if (!renderer_) return MakeError(Errc::kInvalidArgument, error);
+  }
   const MockPose pose = pose_();
-  calib::vision::FrameSpec spec;
-  spec.frame_index = static_cast<int>(sequence_ % 1000000);
-  spec.image_size = camera_.image_size;
-  spec.intrinsics = camera_.IntrinsicsAt(pose.zoom);
-  spec.distortion = camera_.DistortionAt(pose.zoom);
-  if (camera_.collimation_deg == 0.0 && camera_.trunnion_deg == 0.0 && camera_.camera_roll_deg == 0.0)
-    spec.angles = {pose.pan_deg, pose.tilt_deg, 0.0};  // exactly R_y(pan) R_x(tilt)
-  else  // any rotation with |tilt| < 90 deg is some R_y R_x R_z: the renderer's parameterisation
-    spec.angles = calib::PanTiltRollFromOrientation(camera_.BaseFromCam(pose.pan_deg, pose.tilt_deg));
-  spec.supersample = camera_.supersample;
-  // A head at rest sees the same picture frame after frame: the noise-free radiance of the last
-  // pose is kept, and only the sensor noise is drawn anew (a settling wait grabs many such frames).
-  const bool same_view = last_radiance_pose_ && last_radiance_pose_->pan_deg == pose.pan_deg &&
-                         last_radiance_pose_->tilt_deg == pose.tilt_deg && last_radiance_pose_->zoom == pose.zoom;
-  if (!same_view) {
-    spec.noise_sigma = 0.0;
-    spec.keep_radiance = true;
-    auto r = renderer_->Render(spec);
-    if (!r) return MakeError(Errc::kDeviceError, "render: " + r.error().ToString());
-    last_radiance_ = std::move(r->radiance);
-    last_radiance_pose_ = pose;
+  MockView view;
+  view.frame_index = static_cast<int>(sequence_ % 1000000);
+  view.image_size = camera_.image_size;
+  view.intrinsics = camera_.IntrinsicsAt(pose.zoom);
+  view.distortion = camera_.DistortionAt(pose.zoom);
+  if (camera_.collimation_deg == 0.0 && camera_.trunnion_deg == 0.0 && camera_.camera_roll_deg == 0.0) {
+    view.angles = {pose.pan_deg, pose.tilt_deg, 0.0};  // exactly R_y(pan) R_x(tilt)
+  } else {  // any rotation with |tilt| < 90 deg is some R_y R_x R_z: the renderer's parameterisation
+    view.angles = calib::PanTiltRollFromOrientation(camera_.BaseFromCam(pose.pan_deg, pose.tilt_deg));
   }
-  cv::Mat noisy = last_radiance_.clone();
-  if (camera_.noise_sigma > 0.0) {
-    cv::RNG rng(camera_.scene_seed * 7919 + 1 + 0x9E3779B97F4A7C15ULL * (sequence_ + 1));
-    cv::Mat noise(noisy.size(), CV_32F);
-    rng.fill(noise, cv::RNG::NORMAL, 0.0, camera_.noise_sigma);
-    noisy += noise;
-  }
+  view.supersample = camera_.supersample;
+  view.noise_sigma = camera_.noise_sigma;
+  view.noise_seed = camera_.scene_seed * 7919 + 1 + 0x9E3779B97F4A7C15ULL * (sequence_ + 1);
+  auto image = renderer_->Render(view);
+  if (!image) return std::unexpected(image.error());
   Frame f;
   f.sequence = sequence_++;
   f.timestamp_ns = clock_->NowNs();
-  noisy.convertTo(f.grey, CV_8U);  // rounds to nearest and saturates
+  f.grey = std::move(*image);
   last_frame_ns_ = f.timestamp_ns;
   last_pose_ = pose;
   ++stats_.frames;

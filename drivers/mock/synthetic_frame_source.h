@@ -1,5 +1,6 @@
 // SyntheticFrameSource: the mock camera's frames. It renders, with the calibration library's
-// frame renderer (calib/vision/frame_renderer.h), what a hidden "true" camera sees at the pose the
+// frame renderer (calib/vision/frame_renderer.h, in a module loaded at the first grab:
+// mock_renderer.h), what a hidden "true" camera sees at the pose the
 // simulated head is really at (MockPtz::TruePose, or a simulated VISCA/Pelco-D camera's pose), so
 // everything downstream -- the front end, the solvers, the daemon -- runs exactly as on hardware
 // and can be checked against the truth. The only driver that uses the calibration library.
@@ -16,17 +17,12 @@
 #include <utility>
 #include <vector>
 
-#include <opencv2/core/mat.hpp>
-
 #include "calib/core/camera_model.h"
 #include "calib/core/distortion.h"
 #include "drivers/common/clock.h"
 #include "drivers/frame_source.h"
 #include "drivers/mock/mock_ptz.h"
-
-namespace ptzcal::calib::vision {
-class FrameRenderer;
-}
+#include "drivers/mock/mock_renderer.h"
 
 namespace ptzcal::drivers {
 
@@ -97,15 +93,13 @@ class SyntheticFrameSource final : public FrameSource {
   SyntheticCamera camera_;
   PoseFn pose_;
   Clock* clock_;
-  std::unique_ptr<calib::vision::FrameRenderer> renderer_;
+  std::unique_ptr<MockRenderer> renderer_;  // loaded at the first Grab (mock_renderer.h)
   mutable std::mutex mutex_;
   bool open_ = false;
   bool streaming_ = false;
   uint64_t sequence_ = 0;
   int64_t last_frame_ns_ = 0;
   std::optional<MockPose> last_pose_;
-  cv::Mat last_radiance_;                      // noise-free frame of last_radiance_pose_
-  std::optional<MockPose> last_radiance_pose_;
   FrameSourceStats stats_;
 };
 

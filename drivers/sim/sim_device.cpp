@@ -168,7 +168,10 @@ void SimDevice::Loop() {
   uint8_t buf[512];
   while (!quit_) {
     auto now = SimClock::now();
-    int timeout_ms = Busy() ? 2 : 20;
+    // At rest with nothing to send, nothing changes with time: block until a byte or Wake()
+    // arrives, so that an idle simulated device (and the daemon it lives in) uses no CPU.
+    const bool idle = !Busy() && outbox_.empty() && write_backlog_.empty();
+    int timeout_ms = idle ? -1 : Busy() ? 2 : 20;
     if (!outbox_.empty()) {
       auto until = std::chrono::duration_cast<std::chrono::milliseconds>(outbox_.begin()->first - now).count();
       timeout_ms = static_cast<int>(std::clamp<long long>(until, 0, timeout_ms));
@@ -179,6 +182,8 @@ void SimDevice::Loop() {
     int r = ::poll(fds, 2, timeout_ms);
     lock.lock();
     if (quit_) break;
+    // The time spent blocked is no motion time: a move commanded now starts from here.
+    if (idle) last_tick_ = SimClock::now();
     if (r > 0 && (fds[0].revents & POLLIN)) {
       uint64_t v;
       ssize_t n = ::read(wake_fd_.get(), &v, sizeof v);

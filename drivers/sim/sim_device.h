@@ -67,7 +67,7 @@ class SimDevice {
   // Called on the device thread with mutex_ held.
   virtual void OnBytes(std::span<const uint8_t> bytes) = 0;
   virtual void OnTick(double dt_s) = 0;
-  virtual bool Busy() const = 0;  // in motion: tick every 2 ms instead of 20 ms
+  virtual bool Busy() const = 0;  // in motion: tick every 2 ms instead of 20 ms (at rest: no tick)
 
   // Schedules a reply (mutex_ held); link faults are applied here.
   void Reply(std::vector<uint8_t> bytes, int delay_ms = 0);

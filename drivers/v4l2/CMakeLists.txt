@@ -3,4 +3,5 @@
 ptzcal_add_library(ptzcal_drivers_v4l2
   SRCS v4l2_io.cpp pixel_format.cpp v4l2_capture.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../uvc/uvc_ptz.cpp
        ${CMAKE_CURRENT_SOURCE_DIR}/../uvc/uvc_spec.cpp
-  DEPS ptzcal_driver_common opencv_core opencv_imgproc opencv_imgcodecs)
+  DEPS ptzcal_driver_common
+  PRIVATE_DEPS JPEG::JPEG)

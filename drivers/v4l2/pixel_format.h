@@ -1,9 +1,8 @@
 // Pixel formats a V4L2 capture device may deliver, and their conversion to the 8-bit grey image the
 // calibration front end works on and to BGR (hardware-protocols.md section 5.4). YUYV, UYVY, NV12
-// and GREY are converted directly; MJPEG is decoded with OpenCV (cv::imdecode), every frame checked.
+// and GREY are converted directly; MJPEG is decoded with libjpeg, every frame checked.
 #pragma once
 
-#include <opencv2/core/mat.hpp>
 
 #include <cstdint>
 #include <optional>
@@ -12,6 +11,7 @@
 #include <string_view>
 
 #include "drivers/common/driver_error.h"
+#include "drivers/common/image.h"
 
 namespace ptzcal::drivers {
 
@@ -40,11 +40,13 @@ int CalibrationRank(uint32_t fourcc);
 // Bytes one frame needs at least (raw formats); 0 for compressed ones.
 size_t MinimumFrameBytes(const PixelLayout& layout);
 
-// Converts one frame. `grey` is always written (CV_8UC1, width x height); `bgr` too when non-null
-// (CV_8UC3). The output Mats own their memory, so the capture buffer can be queued again at once.
+// Converts one frame. `grey` is always written (1 channel, width x height); `bgr` too when non-null
+// (3 channels). The outputs own their memory, so the capture buffer can be queued again at once.
+// By hand (the luma samples, BT.601 studio range for colour) and with libjpeg for MJPEG, so that
+// capture maps no image library.
 // kGarbledReply for a short frame or an MJPEG frame that does not decode; kNotSupported for a
 // format IsConvertible() rejects.
-Result<void> ConvertFrame(const PixelLayout& layout, std::span<const uint8_t> data, cv::Mat* grey,
-                          cv::Mat* bgr);
+Result<void> ConvertFrame(const PixelLayout& layout, std::span<const uint8_t> data, Image* grey,
+                          Image* bgr);
 
 }  // namespace ptzcal::drivers

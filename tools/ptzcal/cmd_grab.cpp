@@ -16,6 +16,7 @@
 
 #include "drivers/v4l2/pixel_format.h"
 #include "drivers/v4l2/v4l2_capture.h"
+#include "drivers/common/image_cv.h"
 #include "tools/ptzcal/command.h"
 
 namespace ptzcal::tools {
@@ -152,13 +153,13 @@ int RunGrab(std::span<const std::string> args) {
     char name[64];
     std::snprintf(name, sizeof(name), "frame_%06ld.png", i - skip);
     const std::string path = (std::filesystem::path(*out_dir) / name).string();
-    if (!cv::imwrite(path, frame->grey)) {
+    if (!cv::imwrite(path, drivers::AsMat(frame->grey))) {
       std::fprintf(stderr, "ptzcal grab: cannot write %s\n", path.c_str());
       return kExitFailure;
     }
     if (o.produce_bgr) {
       std::snprintf(name, sizeof(name), "frame_%06ld_bgr.png", i - skip);
-      if (!cv::imwrite((std::filesystem::path(*out_dir) / name).string(), frame->bgr)) {
+      if (!cv::imwrite((std::filesystem::path(*out_dir) / name).string(), drivers::AsMat(frame->bgr))) {
         std::fprintf(stderr, "ptzcal grab: cannot write the colour frame\n");
         return kExitFailure;
       }

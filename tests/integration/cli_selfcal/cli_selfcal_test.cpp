@@ -21,6 +21,7 @@
 
 #include "calib/imagecal/synthetic_sets.h"
 #include "daemon/ptzcald/frame_solver.h"
+#include "drivers/common/image_cv.h"
 
 namespace {
 
@@ -292,7 +293,7 @@ TEST_F(CliSelfcalTest, ImagePathAndDaemonFrameSolverGiveTheSameCalibration) {
     std::snprintf(row, sizeof(row), "%s,%.17g,%.17g,\n", name.c_str(), *frames[i].pan_deg, *frames[i].tilt_deg);
     csv += row;
     daemon::CalibrationFrame f;
-    f.grey = cv::imread(name, cv::IMREAD_GRAYSCALE);  // what the CLI reads
+    f.grey = drivers::ImageFromMat(cv::imread(name, cv::IMREAD_GRAYSCALE));  // what the CLI reads
     f.pan_deg = *frames[i].pan_deg;
     f.tilt_deg = *frames[i].tilt_deg;
     input.frames.push_back(f);

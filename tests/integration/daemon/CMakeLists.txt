@@ -76,3 +76,11 @@ find_program(PTZCAL_PROMTOOL promtool)
 if(PTZCAL_PROMTOOL)
   target_compile_definitions(daemon_metrics_integration_test PRIVATE PTZCAL_PROMTOOL="${PTZCAL_PROMTOOL}")
 endif()
+
+# ptzcald without OpenCV and Ceres: its ELF NEEDED list, what an idle daemon maps, and a missing
+# vision module reported by the job.
+ptzcal_add_test(daemon_split_test
+  SRCS daemon_split_test.cpp
+  DEPS ptzcal_daemon_fixture
+  TIMEOUT 120)
+add_dependencies(daemon_split_test ptzcald ptzcal_vision ptzcal_mock_camera)

@@ -6,11 +6,11 @@
 #include <time.h>
 #include <unistd.h>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
+#include <jpeglib.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 
 namespace ptzcal::testing {
@@ -35,12 +35,50 @@ std::vector<FakeV4l2Format> DefaultFormats() {
           {V4L2_PIX_FMT_NV12, {{640, 480}}}};
 }
 
+uint8_t Round8(double v) { return static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L)); }
+
+// Full-range analogue YUV of B, G, R (what cv::COLOR_BGR2YUV computes): Y = 0.299 R + 0.587 G +
+// 0.114 B, U = 0.492 (B - Y) + 128, V = 0.877 (R - Y) + 128.
+void BgrToYuv(const uint8_t* bgr, uint8_t* yuv) {
+  const double y = 0.299 * bgr[2] + 0.587 * bgr[1] + 0.114 * bgr[0];
+  yuv[0] = Round8(y);
+  yuv[1] = Round8(0.492 * (bgr[0] - y) + 128.0);
+  yuv[2] = Round8(0.877 * (bgr[2] - y) + 128.0);
+}
+
+// A baseline JPEG of `image` (grey or BGR) at the given quality, with libjpeg.
+std::vector<uint8_t> EncodeJpeg(const drivers::Image& image, int quality) {
+  jpeg_compress_struct cinfo;
+  jpeg_error_mgr err;
+  cinfo.err = jpeg_std_error(&err);
+  jpeg_create_compress(&cinfo);
+  unsigned char* buffer = nullptr;
+  unsigned long size = 0;
+  jpeg_mem_dest(&cinfo, &buffer, &size);
+  cinfo.image_width = static_cast<JDIMENSION>(image.width);
+  cinfo.image_height = static_cast<JDIMENSION>(image.height);
+  cinfo.input_components = image.channels;
+  cinfo.in_color_space = image.channels == 1 ? JCS_GRAYSCALE : JCS_EXT_BGR;
+  jpeg_set_defaults(&cinfo);
+  jpeg_set_quality(&cinfo, quality, TRUE);
+  jpeg_start_compress(&cinfo, TRUE);
+  while (cinfo.next_scanline < cinfo.image_height) {
+    JSAMPROW row = const_cast<uint8_t*>(image.row(static_cast<int>(cinfo.next_scanline)));
+    jpeg_write_scanlines(&cinfo, &row, 1);
+  }
+  jpeg_finish_compress(&cinfo);
+  std::vector<uint8_t> out(buffer, buffer + size);
+  jpeg_destroy_compress(&cinfo);
+  std::free(buffer);
+  return out;
+}
+
 }  // namespace
 
-cv::Mat FakeTestPattern(uint64_t sequence, int width, int height) {
-  cv::Mat m(height, width, CV_8UC1);
+drivers::Image FakeTestPattern(uint64_t sequence, int width, int height) {
+  drivers::Image m = drivers::Image::Make(width, height, 1);
   for (int r = 0; r < height; ++r) {
-    uint8_t* p = m.ptr<uint8_t>(r);
+    uint8_t* p = m.row(r);
     for (int c = 0; c < width; ++c) p[c] = static_cast<uint8_t>((c + 3 * r + sequence) & 0xFF);
   }
   return m;
@@ -112,36 +150,42 @@ int FakeV4l2Io::Ioctl(int fd, unsigned long request, void* arg) {
   return IoctlLocked(fd, request, arg);
 }
 
-void FakeV4l2Io::EncodeLocked(const cv::Mat& image, std::vector<uint8_t>* out, uint32_t* bytes) {
-  cv::Mat grey, bgr;
-  if (image.type() == CV_8UC3) {
-    bgr = image;
-    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-  } else {
-    grey = image;
-  }
+void FakeV4l2Io::EncodeLocked(const drivers::Image& image, std::vector<uint8_t>* out, uint32_t* bytes) {
   const int w = width_, h = height_;
+  const bool colour = image.channels == 3;
+  drivers::Image grey = image;
+  drivers::Image yuv;  // Y, U, V per pixel, for colour images only
+  if (colour) {
+    grey = drivers::Image::Make(w, h, 1);
+    yuv = drivers::Image::Make(w, h, 3);
+    for (int r = 0; r < h; ++r)
+      for (int c = 0; c < w; ++c) {
+        BgrToYuv(image.row(r) + 3 * c, yuv.row(r) + 3 * c);
+        // Rec. 601 luma rounded as cv::COLOR_BGR2GRAY does.
+        const uint8_t* p = image.row(r) + 3 * c;
+        grey.row(r)[c] = static_cast<uint8_t>((4899 * p[2] + 9617 * p[1] + 1868 * p[0] + 8192) >> 14);
+      }
+  }
   uint8_t* d = out->data();
   switch (fourcc_) {
     case V4L2_PIX_FMT_GREY:
-      for (int r = 0; r < h; ++r) std::memcpy(d + r * bytes_per_line_, grey.ptr<uint8_t>(r), w);
+      for (int r = 0; r < h; ++r) std::memcpy(d + r * bytes_per_line_, grey.row(r), w);
       *bytes = size_image_;
       return;
     case V4L2_PIX_FMT_YUYV:
     case V4L2_PIX_FMT_UYVY: {
-      cv::Mat yuv;
-      if (!bgr.empty()) cv::cvtColor(bgr, yuv, cv::COLOR_BGR2YUV);
       const bool yuyv = fourcc_ == V4L2_PIX_FMT_YUYV;
       for (int r = 0; r < h; ++r) {
         uint8_t* row = d + r * bytes_per_line_;
         for (int c = 0; c < w; c += 2) {
           uint8_t u = 128, v = 128;
-          if (!yuv.empty()) {
-            const auto a = yuv.at<cv::Vec3b>(r, c), b = yuv.at<cv::Vec3b>(r, std::min(c + 1, w - 1));
+          if (colour) {
+            const uint8_t* a = yuv.row(r) + 3 * c;
+            const uint8_t* b = yuv.row(r) + 3 * std::min(c + 1, w - 1);
             u = static_cast<uint8_t>((a[1] + b[1] + 1) / 2);
             v = static_cast<uint8_t>((a[2] + b[2] + 1) / 2);
           }
-          const uint8_t y0 = grey.at<uint8_t>(r, c), y1 = grey.at<uint8_t>(r, std::min(c + 1, w - 1));
+          const uint8_t y0 = grey.row(r)[c], y1 = grey.row(r)[std::min(c + 1, w - 1)];
           uint8_t* px = row + 2 * c;
           if (yuyv) {
             px[0] = y0; px[1] = u; px[2] = y1; px[3] = v;
@@ -154,29 +198,32 @@ void FakeV4l2Io::EncodeLocked(const cv::Mat& image, std::vector<uint8_t>* out, u
       return;
     }
     case V4L2_PIX_FMT_NV12: {
-      for (int r = 0; r < h; ++r) std::memcpy(d + r * bytes_per_line_, grey.ptr<uint8_t>(r), w);
-      cv::Mat yuv;
-      if (!bgr.empty()) cv::cvtColor(bgr, yuv, cv::COLOR_BGR2YUV);
+      for (int r = 0; r < h; ++r) std::memcpy(d + r * bytes_per_line_, grey.row(r), w);
       for (int r = 0; r < h / 2; ++r) {
         uint8_t* row = d + (h + r) * bytes_per_line_;
         for (int c = 0; c < w / 2; ++c) {
-          row[2 * c] = yuv.empty() ? 128 : yuv.at<cv::Vec3b>(2 * r, 2 * c)[1];
-          row[2 * c + 1] = yuv.empty() ? 128 : yuv.at<cv::Vec3b>(2 * r, 2 * c)[2];
+          row[2 * c] = colour ? yuv.row(2 * r)[3 * (2 * c) + 1] : 128;
+          row[2 * c + 1] = colour ? yuv.row(2 * r)[3 * (2 * c) + 2] : 128;
         }
       }
       *bytes = size_image_;
       return;
     }
     case V4L2_PIX_FMT_BGR24: {
-      if (bgr.empty()) cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
-      for (int r = 0; r < h; ++r) std::memcpy(d + r * bytes_per_line_, bgr.ptr<uint8_t>(r), 3 * w);
+      for (int r = 0; r < h; ++r) {
+        uint8_t* row = d + r * bytes_per_line_;
+        if (colour) {
+          std::memcpy(row, image.row(r), 3 * w);
+        } else {
+          for (int c = 0; c < w; ++c) std::fill_n(row + 3 * c, 3, grey.row(r)[c]);
+        }
+      }
       *bytes = size_image_;
       return;
     }
     case V4L2_PIX_FMT_MJPEG:
     case V4L2_PIX_FMT_JPEG: {
-      std::vector<uint8_t> jpeg;
-      cv::imencode(".jpg", bgr.empty() ? grey : bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95});
+      const std::vector<uint8_t> jpeg = EncodeJpeg(image, 95);
       const size_t n = std::min(jpeg.size(), out->size());
       std::memcpy(d, jpeg.data(), n);
       *bytes = static_cast<uint32_t>(n);
@@ -197,9 +244,10 @@ bool FakeV4l2Io::ProduceFrameLocked() {
   const uint32_t index = queue_order_.front();
   queue_order_.erase(queue_order_.begin());
   BufferSlot& b = buffers_[index];
-  cv::Mat image = generator_(sequence_, width_, height_);
-  if (image.rows != height_ || image.cols != width_ || (image.type() != CV_8UC1 && image.type() != CV_8UC3))
-    image = cv::Mat(height_, width_, CV_8UC1, cv::Scalar(0));
+  drivers::Image image = generator_(sequence_, width_, height_);
+  if (image.height != height_ || image.width != width_ || (image.channels != 1 && image.channels != 3) ||
+      image.pixels.size() != image.row_bytes() * static_cast<size_t>(image.height))
+    image = drivers::Image::Make(width_, height_, 1);
   uint32_t bytes = 0;
   EncodeLocked(image, b.memory.get(), &bytes);
   b.bytesused = bytes_used_override_ != 0 ? std::min(bytes_used_override_, size_image_) : bytes;

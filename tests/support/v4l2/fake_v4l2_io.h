@@ -9,7 +9,6 @@
 // leaks show in /proc/self/fd.
 #pragma once
 
-#include <opencv2/core/mat.hpp>
 
 #include <cstdint>
 #include <functional>
@@ -20,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "drivers/common/image.h"
 #include "drivers/v4l2/v4l2_io.h"
 
 namespace ptzcal::testing {
@@ -53,12 +53,13 @@ struct FakeV4l2Options {
   std::vector<FakeV4l2Control> controls;
 };
 
-// Fills one frame: CV_8UC1 (grey, encoded with neutral chroma) or CV_8UC3 (BGR) of width x height.
-using FakeFrameGenerator = std::function<cv::Mat(uint64_t sequence, int width, int height)>;
+// Fills one frame: grey (1 channel, encoded with neutral chroma) or BGR (3) of width x height. A
+// plain image, so that a daemon linking the fake maps no OpenCV (bench/daemon).
+using FakeFrameGenerator = std::function<drivers::Image(uint64_t sequence, int width, int height)>;
 
 // The default pattern: grey level (x + 3 * y + sequence) mod 256, so a frame's content tells its
 // sequence number.
-cv::Mat FakeTestPattern(uint64_t sequence, int width, int height);
+drivers::Image FakeTestPattern(uint64_t sequence, int width, int height);
 
 class FakeV4l2Io final : public drivers::V4l2Io {
  public:
@@ -110,7 +111,7 @@ class FakeV4l2Io final : public drivers::V4l2Io {
 
   int IoctlLocked(int fd, unsigned long request, void* arg);
   bool ProduceFrameLocked();  // fills the oldest queued buffer; false when none is queued or stalled
-  void EncodeLocked(const cv::Mat& image, std::vector<uint8_t>* out, uint32_t* bytes);
+  void EncodeLocked(const drivers::Image& image, std::vector<uint8_t>* out, uint32_t* bytes);
   void FillFormatLocked(uint32_t fourcc, int width, int height);
   bool FdAliveLocked(int fd) const;
 

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <thread>
@@ -40,7 +41,8 @@ class CountingFrames final : public drivers::FrameSource {
     if (!log_->streaming) return drivers::MakeError(drivers::Errc::kNotOpen, "not streaming");
     ++log_->grabs;
     drivers::Frame f;
-    f.grey = cv::Mat(4, 4, CV_8UC1, cv::Scalar(7));
+    f.grey = drivers::Image::Make(4, 4, 1);
+    std::fill(f.grey.pixels.begin(), f.grey.pixels.end(), uint8_t{7});
     return f;
   }
   int Width() const override { return 4; }
@@ -64,7 +66,7 @@ TEST(DeviceWorker, TheCameraStreamsOnlyWhileFramesAreWanted) {
   EXPECT_EQ(log.starts, 0) << "streaming before anything asked for a frame";
   auto frame = worker.Call([](Devices& d) { return d.frames->Grab(100); }).get();
   ASSERT_TRUE(frame) << frame.error().ToString();
-  EXPECT_EQ(frame->grey.at<uint8_t>(0, 0), 7);
+  EXPECT_EQ(frame->grey.at(0, 0), 7);
   EXPECT_EQ(log.starts, 1);
   ASSERT_TRUE(worker.Call([](Devices& d) { return d.frames->Grab(100); }).get());
   EXPECT_EQ(log.starts, 1) << "restarted while streaming";

@@ -9,6 +9,7 @@
 #include "calib/core/rotation.h"
 #include "calib/vision/frame_renderer.h"
 #include "drivers/mock/synthetic_frame_source.h"
+#include "drivers/common/image_cv.h"
 
 namespace ptzcal::drivers {
 namespace {
@@ -104,7 +105,7 @@ class MockCameraFrames : public ::testing::Test {
     EXPECT_TRUE(source.Start());
     auto f = source.Grab(1000);
     EXPECT_TRUE(f);
-    return f ? f->grey : cv::Mat();
+    return f ? drivers::AsMat(f->grey).clone() : cv::Mat();
   }
   static cv::Mat Render(const SyntheticCamera& camera, double f, double cx, double cy,
                         const calib::Distortion& d, calib::PanTiltRoll angles) {
@@ -173,8 +174,8 @@ TEST(MockCameraAtRest, GrabsTheSamePictureWithFreshNoise) {
   auto b = source.Grab(1000);
   ASSERT_TRUE(a && b);
   cv::Mat fa, fb, d;
-  a->grey.convertTo(fa, CV_32F);
-  b->grey.convertTo(fb, CV_32F);
+  drivers::AsMat(a->grey).convertTo(fa, CV_32F);
+  drivers::AsMat(b->grey).convertTo(fb, CV_32F);
   cv::Scalar mean, sd;
   cv::meanStdDev(fa - fb, mean, sd);
   EXPECT_NEAR(mean[0], 0.0, 0.1);
@@ -182,7 +183,7 @@ TEST(MockCameraAtRest, GrabsTheSamePictureWithFreshNoise) {
   pose.pan_deg = 4.0;
   auto moved = source.Grab(1000);
   ASSERT_TRUE(moved);
-  moved->grey.convertTo(d, CV_32F);
+  drivers::AsMat(moved->grey).convertTo(d, CV_32F);
   cv::meanStdDev(d - fb, mean, sd);
   EXPECT_GT(sd[0], 10.0);
 }

@@ -10,6 +10,8 @@
 
 #include <vector>
 
+#include "drivers/common/image_cv.h"
+
 namespace ptzcal::drivers {
 namespace {
 
@@ -40,22 +42,23 @@ TEST(DriversV4l2ConvertTest, YuyvGreyIsTheLumaSamples) {
   const PixelLayout layout{V4L2_PIX_FMT_YUYV, 4, 2, 12};
   const std::vector<uint8_t> data = {10, 128, 20, 128, 30, 90, 40, 240, 0xEE, 0xEE, 0xEE, 0xEE,
                                      50, 1,   60, 2,   70, 3,  80, 4,   0xEE, 0xEE, 0xEE, 0xEE};
-  cv::Mat grey;
+  Image grey;
   ASSERT_TRUE(ConvertFrame(layout, data, &grey, nullptr));
-  ASSERT_EQ(grey.type(), CV_8UC1);
-  ASSERT_EQ(grey.size(), cv::Size(4, 2));
+  ASSERT_EQ(grey.channels, 1);
+  ASSERT_EQ(grey.width, 4);
+  ASSERT_EQ(grey.height, 2);
   const uint8_t expected[2][4] = {{10, 20, 30, 40}, {50, 60, 70, 80}};
   for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < 4; ++c) EXPECT_EQ(grey.at<uint8_t>(r, c), expected[r][c]) << r << "," << c;
+    for (int c = 0; c < 4; ++c) EXPECT_EQ(grey.at(r, c), expected[r][c]) << r << "," << c;
 }
 
 TEST(DriversV4l2ConvertTest, UyvyGreyIsTheLumaSamples) {
   const PixelLayout layout{V4L2_PIX_FMT_UYVY, 2, 1, 4};
   const std::vector<uint8_t> data = {128, 33, 128, 44};
-  cv::Mat grey;
+  Image grey;
   ASSERT_TRUE(ConvertFrame(layout, data, &grey, nullptr));
-  EXPECT_EQ(grey.at<uint8_t>(0, 0), 33);
-  EXPECT_EQ(grey.at<uint8_t>(0, 1), 44);
+  EXPECT_EQ(grey.at(0, 0), 33);
+  EXPECT_EQ(grey.at(0, 1), 44);
 }
 
 // BT.601 studio range: pure red (255, 0, 0) is Y = 81, Cb = 90, Cr = 240; Y = 235 with neutral
@@ -63,15 +66,15 @@ TEST(DriversV4l2ConvertTest, UyvyGreyIsTheLumaSamples) {
 TEST(DriversV4l2ConvertTest, YuyvBgrFollowsBt601) {
   const PixelLayout layout{V4L2_PIX_FMT_YUYV, 4, 1, 8};
   const std::vector<uint8_t> data = {81, 90, 81, 240, 235, 128, 16, 128};
-  cv::Mat grey, bgr;
+  Image grey, bgr;
   ASSERT_TRUE(ConvertFrame(layout, data, &grey, &bgr));
-  ASSERT_EQ(bgr.type(), CV_8UC3);
-  const auto red = bgr.at<cv::Vec3b>(0, 0);
+  ASSERT_EQ(bgr.channels, 3);
+  const auto red = AsMat(bgr).at<cv::Vec3b>(0, 0);
   EXPECT_NEAR(red[0], 0, 3);
   EXPECT_NEAR(red[1], 0, 3);
   EXPECT_NEAR(red[2], 255, 3);
-  const auto white = bgr.at<cv::Vec3b>(0, 2);
-  const auto black = bgr.at<cv::Vec3b>(0, 3);
+  const auto white = AsMat(bgr).at<cv::Vec3b>(0, 2);
+  const auto black = AsMat(bgr).at<cv::Vec3b>(0, 3);
   for (int ch = 0; ch < 3; ++ch) {
     EXPECT_NEAR(white[ch], 255, 2);
     EXPECT_NEAR(black[ch], 0, 2);
@@ -84,25 +87,25 @@ TEST(DriversV4l2ConvertTest, Nv12WithPaddedLines) {
   const std::vector<uint8_t> data = {81, 81, 235, 235, 0, 0,  //
                                      81, 81, 235, 235, 0, 0,  //
                                      90, 240, 128, 128, 0, 0};
-  cv::Mat grey, bgr;
+  Image grey, bgr;
   ASSERT_TRUE(ConvertFrame(layout, data, &grey, &bgr));
-  EXPECT_EQ(grey.at<uint8_t>(1, 0), 81);
-  EXPECT_EQ(grey.at<uint8_t>(1, 3), 235);
-  const auto red = bgr.at<cv::Vec3b>(1, 1);
+  EXPECT_EQ(grey.at(1, 0), 81);
+  EXPECT_EQ(grey.at(1, 3), 235);
+  const auto red = AsMat(bgr).at<cv::Vec3b>(1, 1);
   EXPECT_NEAR(red[2], 255, 3);
   EXPECT_NEAR(red[1], 0, 3);
   EXPECT_NEAR(red[0], 0, 3);
-  const auto white = bgr.at<cv::Vec3b>(0, 3);
+  const auto white = AsMat(bgr).at<cv::Vec3b>(0, 3);
   EXPECT_NEAR(white[0], 255, 2);
 }
 
 TEST(DriversV4l2ConvertTest, GreyWithPaddingAndBgrReplicated) {
   const PixelLayout layout{V4L2_PIX_FMT_GREY, 2, 2, 3};
   const std::vector<uint8_t> data = {1, 2, 99, 3, 4};
-  cv::Mat grey, bgr;
+  Image grey, bgr;
   ASSERT_TRUE(ConvertFrame(layout, data, &grey, &bgr));
-  EXPECT_EQ(grey.at<uint8_t>(1, 1), 4);
-  EXPECT_EQ(bgr.at<cv::Vec3b>(1, 0), cv::Vec3b(3, 3, 3));
+  EXPECT_EQ(grey.at(1, 1), 4);
+  EXPECT_EQ(AsMat(bgr).at<cv::Vec3b>(1, 0), cv::Vec3b(3, 3, 3));
 }
 
 TEST(DriversV4l2ConvertTest, MjpegDecodesToTheEncodedImage) {
@@ -112,23 +115,23 @@ TEST(DriversV4l2ConvertTest, MjpegDecodesToTheEncodedImage) {
   std::vector<uint8_t> jpeg;
   ASSERT_TRUE(cv::imencode(".jpg", image, jpeg, {cv::IMWRITE_JPEG_QUALITY, 100}));
   const PixelLayout layout{V4L2_PIX_FMT_MJPEG, 64, 48, 0};
-  cv::Mat grey, bgr;
+  Image grey, bgr;
   ASSERT_TRUE(ConvertFrame(layout, jpeg, &grey, &bgr));
   cv::Mat diff;
-  cv::absdiff(bgr, image, diff);
+  cv::absdiff(AsMat(bgr), image, diff);
   EXPECT_LT(cv::mean(diff)[0] + cv::mean(diff)[1] + cv::mean(diff)[2], 6.0);
   cv::Mat expected_grey;
   cv::cvtColor(image, expected_grey, cv::COLOR_BGR2GRAY);
-  cv::absdiff(grey, expected_grey, diff);
+  cv::absdiff(AsMat(grey), expected_grey, diff);
   EXPECT_LT(cv::mean(diff)[0], 2.0);
 
-  cv::Mat grey_only;
+  Image grey_only;
   ASSERT_TRUE(ConvertFrame(layout, jpeg, &grey_only, nullptr));
-  EXPECT_EQ(grey_only.type(), CV_8UC1);
+  EXPECT_EQ(grey_only.channels, 1);
 }
 
 TEST(DriversV4l2ConvertTest, BadFramesGiveErrorsNotGarbage) {
-  cv::Mat grey;
+  Image grey;
   const std::vector<uint8_t> junk(100, 0x55);
   auto r = ConvertFrame({V4L2_PIX_FMT_MJPEG, 64, 48, 0}, junk, &grey, nullptr);
   ASSERT_FALSE(r);

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <thread>
 
+#include "drivers/common/image_cv.h"
 #include "tests/support/v4l2/fake_v4l2_io.h"
 
 namespace ptzcal::drivers {
@@ -59,9 +60,9 @@ TEST(DriversV4l2CaptureTest, Streams1000FramesInSequenceWithoutLeaks) {
       auto frame = cap.Grab(1000);
       ASSERT_TRUE(frame) << frame.error().ToString();
       ASSERT_EQ(frame->sequence, i);
-      ASSERT_EQ(frame->grey.type(), CV_8UC1);
-      ASSERT_EQ(frame->grey.at<uint8_t>(0, 0), PatternAt(i, 0, 0));
-      ASSERT_EQ(frame->grey.at<uint8_t>(239, 319), PatternAt(i, 319, 239));
+      ASSERT_EQ(frame->grey.channels, 1);
+      ASSERT_EQ(frame->grey.at(0, 0), PatternAt(i, 0, 0));
+      ASSERT_EQ(frame->grey.at(239, 319), PatternAt(i, 319, 239));
       ASSERT_GT(frame->timestamp_ns, 0);
       EXPECT_TRUE(frame->bgr.empty());
     }
@@ -107,7 +108,7 @@ TEST(DriversV4l2CaptureTest, SequenceGapIsCountedAsDrop) {
   auto frame = cap.Grab(1000);
   ASSERT_TRUE(frame);
   EXPECT_EQ(frame->sequence, 6u);
-  EXPECT_EQ(frame->grey.at<uint8_t>(0, 0), PatternAt(6, 0, 0));
+  EXPECT_EQ(frame->grey.at(0, 0), PatternAt(6, 0, 0));
   EXPECT_EQ(cap.Stats().dropped, 1u);
   fake.DropFrames(3);
   ASSERT_EQ(cap.Grab(1000)->sequence, 10u);
@@ -302,9 +303,9 @@ TEST(DriversV4l2CaptureTest, SFmtRefusalIsDetected) {
 TEST(DriversV4l2CaptureTest, MjpegAndNv12StreamsConvert) {
   // A smooth image, so that JPEG compression stays within a few grey levels.
   auto gradient = [](uint64_t seq, int w, int h) {
-    cv::Mat m(h, w, CV_8UC1);
+    Image m = Image::Make(w, h, 1);
     for (int r = 0; r < h; ++r)
-      for (int c = 0; c < w; ++c) m.at<uint8_t>(r, c) = static_cast<uint8_t>((c * 200 / w + r * 40 / h + seq) & 0xFF);
+      for (int c = 0; c < w; ++c) m.row(r)[c] = static_cast<uint8_t>((c * 200 / w + r * 40 / h + seq) & 0xFF);
     return m;
   };
   for (uint32_t fourcc : {V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_NV12}) {
@@ -322,10 +323,11 @@ TEST(DriversV4l2CaptureTest, MjpegAndNv12StreamsConvert) {
       auto frame = cap.Grab(1000);
       ASSERT_TRUE(frame) << frame.error().ToString();
       ASSERT_EQ(frame->sequence, i);
-      ASSERT_EQ(frame->bgr.type(), CV_8UC3);
-      ASSERT_EQ(frame->bgr.size(), cv::Size(640, 480));
+      ASSERT_EQ(frame->bgr.channels, 3);
+      ASSERT_EQ(frame->bgr.width, 640);
+      ASSERT_EQ(frame->bgr.height, 480);
       cv::Mat diff;
-      cv::absdiff(frame->grey, gradient(i, 640, 480), diff);
+      cv::absdiff(AsMat(frame->grey), AsMat(gradient(i, 640, 480)), diff);
       EXPECT_LT(cv::mean(diff)[0], 1.5) << FourccToString(fourcc);
       if (fourcc == V4L2_PIX_FMT_NV12) {
         EXPECT_EQ(cv::countNonZero(diff), 0);

@@ -87,7 +87,7 @@ TEST(DriversV4l2LoopbackTest, StreamsWhatIsWrittenIn) {
     EXPECT_TRUE(i == 0 || f->sequence > last);
     last = f->sequence;
     // Every row of the written pattern is a ramp of slope 1.
-    EXPECT_EQ(static_cast<uint8_t>(f->grey.at<uint8_t>(10, 11) - f->grey.at<uint8_t>(10, 10)), 1);
+    EXPECT_EQ(static_cast<uint8_t>(f->grey.at(10, 11) - f->grey.at(10, 10)), 1);
   }
   cap.Close();
   stop = true;
@@ -113,8 +113,8 @@ TEST(DriversV4l2CameraTest, StreamsFromTheNamedCamera) {
   for (int i = 0; i < 100; ++i) {
     auto f = cap.Grab(3000);
     ASSERT_TRUE(f) << f.error().ToString();
-    EXPECT_EQ(f->grey.cols, cap.Width());
-    EXPECT_EQ(f->bgr.type(), CV_8UC3);
+    EXPECT_EQ(f->grey.width, cap.Width());
+    EXPECT_EQ(f->bgr.channels, 3);
     EXPECT_TRUE(i == 0 || f->sequence > last);
     last = f->sequence;
   }
