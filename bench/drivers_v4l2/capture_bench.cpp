@@ -98,7 +98,7 @@ void BM_CaptureLoopAgainstFake(benchmark::State& state) {
       state.SkipWithError(f.error().ToString().c_str());
       break;
     }
-    benchmark::DoNotOptimize(f->grey.data);
+    benchmark::DoNotOptimize(f->grey.pixels.data());
   }
   state.counters["dropped"] = static_cast<double>(cap.Stats().dropped);
 }

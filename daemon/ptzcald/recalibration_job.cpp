@@ -19,6 +19,7 @@ namespace {
 PTZCAL_LOG_CATEGORY(kLog, "Recalibration");
 
 constexpr int kDeviceCallTimeoutMs = 5000;  // a single driver interaction, bounded by the driver too
+constexpr int kFirstGrabExtraMs = 30000;    // a frame source loading its module on the first grab
 
 template <typename T>
 Result<T> Await(std::future<T> f, int timeout_ms) {
@@ -235,6 +236,10 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     return fail(std::move(why));
   };
 
+  // The job's first frame may be the frame source's first: the mock camera then loads its
+  // renderer module (and OpenCV) and builds its scene first, seconds on a loaded machine. Only
+  // that call gets the extra time; a later grab that hangs is still caught at the usual bound.
+  bool first_grab = true;
   auto grab = [&]() -> Result<drivers::Frame> {
     const auto t0 = SteadyClock::now();
     struct AddOnExit {
@@ -249,7 +254,8 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                      if (auto first = d.frames->Grab(timeout); !first) return first;
                      return d.frames->Grab(timeout);
                    }),
-                   timeout * 2 + kDeviceCallTimeoutMs);
+                   timeout * 2 + kDeviceCallTimeoutMs + (first_grab ? kFirstGrabExtraMs : 0));
+    first_grab = false;
     if (!f) return std::unexpected(f.error());
     if (!*f) return std::unexpected(Prefixed("grab: ", f->error()));
     return std::move(**f);
