@@ -16,4 +16,6 @@ endforeach()
 ptzcal_add_executable(ptzcal
   SRCS main.cpp ${PTZCAL_COMMAND_SRCS}
   DEPS ${PTZCAL_TOOL_DEPS})
+# `ptzcal sim-ip`: the simulated IP camera's two servers (tools/onvif_sim, tools/rtsp_sim).
+target_link_libraries(ptzcal PRIVATE ptzcal_onvif_sim ptzcal_tools_rtsp_sim)
 install(TARGETS ptzcal RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
