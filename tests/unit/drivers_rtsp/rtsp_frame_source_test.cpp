@@ -195,7 +195,7 @@ TEST_F(RtspSourceTest, AGrabReturnsAFrameDecodedAfterItWasAsked) {
   auto a = source.Grab(2000), b = source.Grab(2000);
   ASSERT_TRUE(a && b);
   EXPECT_GT(b->sequence, a->sequence);
-  EXPECT_GT(*RtspSimServer::ReadSerialStamp(b->grey), *RtspSimServer::ReadSerialStamp(a->grey));
+  EXPECT_GT(*RtspSimServer::ReadSerialStamp(AsMat(b->grey)), *RtspSimServer::ReadSerialStamp(AsMat(a->grey)));
 }
 
 TEST_F(RtspSourceTest, AFrameFromBeforeTheGrabIsNeverHandedOut) {
@@ -216,7 +216,7 @@ TEST_F(RtspSourceTest, AFrameFromBeforeTheGrabIsNeverHandedOut) {
   server_->SetPaused(false);
   auto fresh = source.Grab(3000);
   ASSERT_TRUE(fresh) << fresh.error().ToString();
-  EXPECT_GT(*RtspSimServer::ReadSerialStamp(fresh->grey), last_sent);
+  EXPECT_GT(*RtspSimServer::ReadSerialStamp(AsMat(fresh->grey)), last_sent);
 }
 
 TEST_F(RtspSourceTest, RecoversAfterTheServerRestartsAndReportsTheOutage) {
@@ -250,7 +250,7 @@ TEST_F(RtspSourceTest, RecoversAfterTheServerRestartsAndReportsTheOutage) {
   auto back = source.Grab(kFirstFrameMs);
   ASSERT_TRUE(back) << back.error().ToString();
   const double recover_ms = (NowNs() - restarted_ns) / 1e6;
-  EXPECT_TRUE(RtspSimServer::ReadSerialStamp(back->grey).has_value());
+  EXPECT_TRUE(RtspSimServer::ReadSerialStamp(AsMat(back->grey)).has_value());
   EXPECT_TRUE(source.CurrentFault().empty()) << source.CurrentFault();
   EXPECT_GE(source.Stats().reopened, 1u);
   std::printf("outage reported %.0f ms after the server stopped; frames again %.0f ms after it restarted\n",
