@@ -9,6 +9,7 @@
 #include <limits>
 #include <optional>
 
+#include "calib/core/camera_model.h"
 #include "calib/core/distortion_inverse.h"
 
 namespace ptzcal::calib {
@@ -131,7 +132,7 @@ Result<Mosaic> BuildMosaic(std::span<const MosaicFrame> frames, const MosaicOpti
   // Rays of the mosaic pixels, once.
   std::vector<Eigen::Vector3d> rays(static_cast<size_t>(g.width) * g.height);
   for (int y = 0; y < g.height; ++y)
-    for (int x = 0; x < g.width; ++x) rays[static_cast<size_t>(y) * g.width + x] = RayFromMosaicPixel(g, {x + 0.5, y + 0.5});
+    for (int x = 0; x < g.width; ++x) rays[static_cast<size_t>(y) * g.width + x] = RayFromMosaicPixel(g, FromOpenCvPixel({x, y}));
   cv::Mat map_x(g.height, g.width, CV_32FC1), map_y(g.height, g.width, CV_32FC1);
   for (const MosaicFrame& f : frames) {
     const Eigen::Matrix3d cam_from_ref = f.ref_from_cam.transpose();
@@ -155,10 +156,12 @@ Result<Mosaic> BuildMosaic(std::span<const MosaicFrame> frames, const MosaicOpti
         if (c.z() <= 1e-6 || std::hypot(c.x() / c.z(), c.y() / c.z()) > r_max * 1.001) continue;
         const Eigen::Vector2d d = DistortPixel(f.intrinsics, f.distortion,
                                                (f.intrinsics.K() * (c / c.z())).head<2>());
-        if (d.x() < 0.5 || d.y() < 0.5 || d.x() > w - 0.5 || d.y() > h - 0.5) continue;
-        // OpenCV samples at pixel centres on integers: project pixel (col + 0.5) is OpenCV's col.
-        mx[x] = static_cast<float>(d.x() - 0.5);
-        my[x] = static_cast<float>(d.y() - 0.5);
+        // cv::remap samples at OpenCV's pixel positions (centres at integers); a position outside
+        // the outermost centres would be extrapolated.
+        const Eigen::Vector2d s = ToOpenCvPixel(d);
+        if (s.x() < 0.0 || s.y() < 0.0 || s.x() > w - 1.0 || s.y() > h - 1.0) continue;
+        mx[x] = static_cast<float>(s.x());
+        my[x] = static_cast<float>(s.y());
         ok[x] = 1;
       }
     }

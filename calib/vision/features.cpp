@@ -12,6 +12,8 @@
 #include <limits>
 #include <numeric>
 
+#include "calib/core/camera_model.h"
+
 namespace ptzcal::calib::vision {
 namespace {
 
@@ -92,7 +94,7 @@ Result<Features> DetectFeatures(const cv::Mat& image, const FeatureOptions& opti
   f.points.reserve(f.keypoints.size());
   for (const cv::KeyPoint& kp : f.keypoints) {
     const cv::Point2d p = UnbiasedKeypoint(kp, options.detector, grey->size(), kOrbScaleFactor);
-    f.points.emplace_back(p.x + 0.5, p.y + 0.5);
+    f.points.push_back(FromOpenCvPixel({p.x, p.y}));
   }
   return f;
 }
@@ -316,7 +318,9 @@ Result<std::vector<Eigen::Vector4d>> TrackKlt(const cv::Mat& image0, const cv::M
     if (!(p.x >= 0.0f && p.y >= 0.0f && p.x <= w - 1.0f && p.y <= h - 1.0f)) continue;
     const double fb = std::hypot(back[i].x - corners[i].x, back[i].y - corners[i].y);
     if (!(fb <= options.max_forward_backward_px)) continue;
-    rows.emplace_back(corners[i].x + 0.5, corners[i].y + 0.5, p.x + 0.5, p.y + 0.5);
+    const Eigen::Vector2d a = FromOpenCvPixel({corners[i].x, corners[i].y});
+    const Eigen::Vector2d b = FromOpenCvPixel({p.x, p.y});
+    rows.emplace_back(a.x(), a.y(), b.x(), b.y());
   }
   return rows;
 }

@@ -10,6 +10,7 @@
 #include <numbers>
 #include <random>
 
+#include "calib/core/camera_model.h"
 #include "calib/vision/homography_fit.h"
 
 namespace ptzcal::calib::vision {
@@ -71,7 +72,7 @@ Result<std::vector<LineSegment>> DetectLineSegments(const cv::Mat& image, const 
   lsd->detect(grey, raw);
   std::vector<LineSegment> out;
   for (const cv::Vec4f& l : raw) {
-    LineSegment s{{l[0] + 0.5, l[1] + 0.5}, {l[2] + 0.5, l[3] + 0.5}};
+    LineSegment s{FromOpenCvPixel({l[0], l[1]}), FromOpenCvPixel({l[2], l[3]})};
     if (s.Length() >= options.min_length_px) out.push_back(s);
   }
   std::stable_sort(out.begin(), out.end(),
