@@ -1,7 +1,22 @@
-// The 9-frame 640x480 pan-tilt set end to end (detect, match, homography, solve;
-// wall and process CPU time), its accuracy against ground truth, and OpenCV's stitching
-// estimators (cv::detail::HomographyBasedEstimator, then BundleAdjusterRay) on the same matches,
-// side by side. Prints a table; medians over --reps runs (default 5).
+// Self-calibration from images end to end beside OpenCV's stitching pipeline (cv::detail: SIFT
+// features, BestOf2NearestMatcher, HomographyBasedEstimator, BundleAdjusterRay) on the very same
+// frames in the same process: per-stage wall and CPU time, the ratio of the two, and the accuracy
+// of both against ground truth (focal length, principal point, largest rotation error). Then the
+// peak RSS of each pipeline alone, each case in a fresh child process (VmHWM from after the frames
+// are rendered to the end, frames and libraries included), against the targets.
+//
+//   calib_imagecal_harness [--reps N] [--large-reps N] [--no-memory] [--opencv-large-memory]
+// Cases: 9 frames at 640x480 (medians of --reps runs, default 5) and 8 frames at 1620x1080
+// (--large-reps, default 0: its timing skipped). OpenCV's peak at 1620x1080 only with
+// --opencv-large-memory (it takes minutes on a loaded machine).
+#include <malloc.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/stitching/detail/matchers.hpp>
 #include <opencv2/stitching/detail/motion_estimators.hpp>
 
@@ -10,12 +25,15 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <string>
-#include <time.h>
 #include <vector>
 
+#include "calib/core/camera_model.h"
 #include "calib/imagecal/image_selfcal.h"
 #include "calib/imagecal/synthetic_sets.h"
+
+extern char** environ;
 
 namespace {
 
@@ -32,69 +50,147 @@ double Median(std::vector<double> v) {
   return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
-struct CvRun {
-  bool ok = false;
-  double focal = 0.0, wall_s = 0.0, cpu_s = 0.0, max_angle_err_deg = 0.0;
-};
-
-// The frames' rotations relative to frame 0 against the truth (the angle of R_est^T R_true).
-double AngleErrorDeg(const Eigen::Matrix3d& est_rel, const Eigen::Matrix3d& true_rel) {
-  const Eigen::AngleAxisd aa(est_rel.transpose() * true_rel);
-  return aa.angle() * 180.0 / M_PI;
+// /proc/self/status field in kB (VmHWM, VmRSS), -1 when missing.
+long StatusKb(const char* field) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  const size_t n = std::strlen(field);
+  while (std::getline(in, line))
+    if (line.compare(0, n, field) == 0 && line.size() > n && line[n] == ':') return std::atol(line.c_str() + n + 1);
+  return -1;
 }
 
-CvRun RunOpenCv(const ImageSelfCalResult& r, const SyntheticSet& set) {
-  const int n = static_cast<int>(set.frames.size());
-  std::vector<cv::detail::ImageFeatures> features(n);
-  for (int i = 0; i < n; ++i) {
-    features[i].img_idx = i;
-    features[i].img_size = set.frames[i].grey.size();
-    features[i].keypoints = r.features[i].keypoints;
-    r.features[i].descriptors.copyTo(features[i].descriptors);
-  }
-  std::vector<cv::detail::MatchesInfo> pairwise(static_cast<size_t>(n) * n);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      pairwise[i * n + j].src_img_idx = -1;
-      pairwise[i * n + j].dst_img_idx = -1;
-    }
-  for (const ImagePairReport& p : r.pairs) {
-    if (p.status != vision::PairStatus::kOk) continue;
-    for (int dir = 0; dir < 2; ++dir) {
-      cv::detail::MatchesInfo& mi = pairwise[dir == 0 ? p.from * n + p.to : p.to * n + p.from];
-      mi.src_img_idx = dir == 0 ? p.from : p.to;
-      mi.dst_img_idx = dir == 0 ? p.to : p.from;
-      for (const vision::Match& m : p.inlier_matches)
-        mi.matches.emplace_back(dir == 0 ? m.index0 : m.index1, dir == 0 ? m.index1 : m.index0, static_cast<float>(m.distance));
-      mi.inliers_mask.assign(mi.matches.size(), 1);
-      mi.num_inliers = static_cast<int>(mi.matches.size());
-      // OpenCV's keypoints are ours minus 0.5: H_cv = T^-1 H T with T a shift by 0.5.
-      Eigen::Matrix3d t = Eigen::Matrix3d::Identity();
-      t(0, 2) = t(1, 2) = 0.5;
-      Eigen::Matrix3d h = t.inverse() * p.h_to_from_from * t;
-      if (dir == 1) h = h.inverse().eval();
-      mi.H = cv::Mat(3, 3, CV_64F);
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) mi.H.at<double>(a, b) = h(a, b);
-      mi.confidence = mi.num_inliers / (8 + 0.3 * mi.matches.size());
-    }
-  }
-  CvRun out;
+// Resets VmHWM to the current RSS (Linux 4.0+), so that the peak measured after it is the
+// pipeline's, not the renderer's.
+bool ResetPeakRss() {
+  malloc_trim(0);
+  std::ofstream out("/proc/self/clear_refs");
+  out << "5";
+  out.flush();
+  return static_cast<bool>(out);
+}
+
+struct Case {
+  const char* name;
+  int width, height, frames;
+  double focal_px;
+};
+constexpr Case kSmall{"9 frames 640x480", 640, 480, 9, 1000.0};
+constexpr Case kLarge{"8 frames 1620x1080", 1620, 1080, 8, 1500.0};
+
+struct SetWithTruth {
+  SyntheticSet set;
+  Intrinsics k;
+  double k1 = 0.0;
+};
+
+Result<SetWithTruth> Render(const Case& c) {
+  SyntheticSetOptions so;
+  so.image_size = {c.width, c.height};
+  SyntheticZoomSetting s;
+  // The principal point a few pixels off the centre, as on a real lens.
+  s.intrinsics = Intrinsics::SquarePixels(c.focal_px, 0.5 * c.width + 8.0, 0.5 * c.height - 5.0);
+  s.distortion = Distortion::Identity(DistortionModel::kPoly);
+  s.distortion.coeffs[0] = -0.05;
+  s.offsets_fov = GridOffsets(0.45, 0.45);
+  s.offsets_fov.resize(static_cast<size_t>(c.frames));
+  so.settings = {s};
+  so.noise_sigma = 2.0;
+  so.seed = 5;
+  so.panorama_width = c.width > 1000 ? 8192 : 4096;
+  auto set = RenderSyntheticSet(so);
+  if (!set) return std::unexpected(set.error());
+  return SetWithTruth{std::move(*set), s.intrinsics, s.distortion.coeffs[0]};
+}
+
+double AngleErrorDeg(const Eigen::Matrix3d& est_rel, const Eigen::Matrix3d& true_rel) {
+  return Eigen::AngleAxisd(est_rel.transpose() * true_rel).angle() * 180.0 / M_PI;
+}
+
+struct Outcome {
+  bool ok = false;
+  std::string error;
+  double wall_s = 0.0, cpu_s = 0.0;
+  double stage_s[4] = {0, 0, 0, 0};  // ours: detect, match, homography, solve; OpenCV: features, match, estimate, bundle
+  double focal = 0.0, cx = 0.0, cy = 0.0, k1 = 0.0, max_rot_deg = 0.0;
+  bool has_k1 = false;
+  int frames_placed = 0;
+};
+
+Outcome RunOurs(const SetWithTruth& s) {
+  Outcome o;
   const double w0 = Wall(), c0 = Cpu();
+  auto r = SelfCalibrateFromImages(s.set.frames, ImageSelfCalOptions{});
+  o.wall_s = Wall() - w0;
+  o.cpu_s = Cpu() - c0;
+  if (!r) {
+    o.error = r.error().message;
+    return o;
+  }
+  o.stage_s[0] = r->timing.detect_s, o.stage_s[1] = r->timing.match_s;
+  o.stage_s[2] = r->timing.homography_s, o.stage_s[3] = r->timing.solve_s;
+  if (!r->bundle || !r->result.ok) {
+    o.error = r->result.error.empty() ? "no bundle" : r->result.error;
+    return o;
+  }
+  o.ok = r->result.Status() == "ok";
+  if (!o.ok) o.error = "status " + std::string(r->result.Status());
+  const Intrinsics& k = r->bundle->intrinsics[0];
+  o.focal = k.fx, o.cx = k.cx, o.cy = k.cy;
+  if (!r->bundle->distortion.empty()) o.k1 = r->bundle->distortion[0].coeffs[0], o.has_k1 = true;
+  o.frames_placed = static_cast<int>(r->bundle_frames.size());
+  for (size_t b = 0; b < r->bundle_frames.size(); ++b)
+    o.max_rot_deg = std::max(o.max_rot_deg, AngleErrorDeg(r->bundle->frames[b].ref_from_cam,
+                                                          s.set.truth[static_cast<size_t>(r->bundle_frames[b])].ref_from_cam));
+  return o;
+}
+
+// OpenCV's stitching_detailed sample, registration part, at full resolution (no work_megapix
+// resize, so both pipelines see the same pixels): SIFT, BestOf2NearestMatcher (its default
+// match_conf 0.3), the biggest component at the sample's confidence threshold 1,
+// HomographyBasedEstimator, BundleAdjusterRay.
+Outcome RunOpenCv(const SetWithTruth& s) {
+  Outcome o;
+  const int n = static_cast<int>(s.set.frames.size());
+  std::vector<cv::Mat> images;
+  for (const ImageFrame& f : s.set.frames) images.push_back(f.grey);
+  const double w0 = Wall(), c0 = Cpu();
+  std::vector<cv::detail::ImageFeatures> features;
+  cv::detail::computeImageFeatures(cv::SIFT::create(), images, features);
+  for (int i = 0; i < n; ++i) features[i].img_idx = i;
+  const double w1 = Wall();
+  std::vector<cv::detail::MatchesInfo> pairwise;
+  cv::detail::BestOf2NearestMatcher matcher(false, 0.3f);
+  matcher(features, pairwise);
+  matcher.collectGarbage();
+  const std::vector<int> kept = cv::detail::leaveBiggestComponent(features, pairwise, 1.0f);
+  const double w2 = Wall();
   std::vector<cv::detail::CameraParams> cameras;
   cv::detail::HomographyBasedEstimator estimator;
-  if (!estimator(features, pairwise, cameras)) return out;
+  if (!estimator(features, pairwise, cameras)) {
+    o.error = "HomographyBasedEstimator failed";
+    return o;
+  }
   for (auto& c : cameras) c.R.convertTo(c.R, CV_32F);
+  const double w3 = Wall();
   cv::Ptr<cv::detail::BundleAdjusterBase> adjuster = cv::makePtr<cv::detail::BundleAdjusterRay>();
-  adjuster->setConfThresh(0.5);
-  if (!(*adjuster)(features, pairwise, cameras)) return out;
-  out.wall_s = Wall() - w0;
-  out.cpu_s = Cpu() - c0;
-  out.ok = true;
+  adjuster->setConfThresh(1.0);
+  const bool ba_ok = (*adjuster)(features, pairwise, cameras);
+  o.wall_s = Wall() - w0;
+  o.cpu_s = Cpu() - c0;
+  o.stage_s[0] = w1 - w0, o.stage_s[1] = w2 - w1, o.stage_s[2] = w3 - w2, o.stage_s[3] = Wall() - w3;
+  if (!ba_ok) {
+    o.error = "BundleAdjusterRay failed";
+    return o;
+  }
+  o.ok = true;
+  o.frames_placed = static_cast<int>(kept.size());
   double fsum = 0.0;
   for (const auto& c : cameras) fsum += c.focal;
-  out.focal = fsum / n;
-  // OpenCV's R maps camera to world; relative to camera 0.
+  o.focal = fsum / static_cast<double>(cameras.size());
+  // BundleAdjusterRay does not refine the principal point: it stays where the estimator put it.
+  const Eigen::Vector2d pp = FromOpenCvPixel({cameras[0].ppx, cameras[0].ppy});
+  o.cx = pp.x(), o.cy = pp.y();
   auto eig = [](const cv::Mat& m) {
     Eigen::Matrix3d e;
     cv::Mat d;
@@ -103,86 +199,168 @@ CvRun RunOpenCv(const ImageSelfCalResult& r, const SyntheticSet& set) {
       for (int b = 0; b < 3; ++b) e(a, b) = d.at<double>(a, b);
     return e;
   };
+  // OpenCV's R maps camera to world; relative to the first kept camera (frame 0 if kept).
   const Eigen::Matrix3d r0 = eig(cameras[0].R);
-  for (int i = 1; i < n; ++i)
-    out.max_angle_err_deg = std::max(out.max_angle_err_deg, AngleErrorDeg(r0.transpose() * eig(cameras[i].R), set.truth[i].ref_from_cam));
+  const Eigen::Matrix3d t0 = s.set.truth[static_cast<size_t>(kept[0])].ref_from_cam;
+  for (size_t i = 1; i < cameras.size(); ++i)
+    o.max_rot_deg = std::max(o.max_rot_deg, AngleErrorDeg(r0.transpose() * eig(cameras[i].R),
+                                                          t0.transpose() * s.set.truth[static_cast<size_t>(kept[i])].ref_from_cam));
+  return o;
+}
+
+const Case& CaseByName(const std::string& name) { return name == "large" ? kLarge : kSmall; }
+
+// Child: render, reset the peak, run one pipeline, print "peak_kb frames_kb wall_s ok".
+int ChildMain(const std::string& pipeline, const std::string& case_name) {
+  auto s = Render(CaseByName(case_name));
+  if (!s) {
+    std::fprintf(stderr, "render: %s\n", s.error().message.c_str());
+    return 1;
+  }
+  const bool reset = ResetPeakRss();
+  const long before_kb = StatusKb("VmRSS");
+  const Outcome o = pipeline == "opencv" ? RunOpenCv(*s) : RunOurs(*s);
+  std::printf("%ld %ld %.4f %d %d\n", StatusKb("VmHWM"), before_kb, o.wall_s, o.ok ? 1 : 0, reset ? 1 : 0);
+  return 0;
+}
+
+struct ChildPeak {
+  bool ok = false;
+  long peak_kb = 0, start_kb = 0;
+  double wall_s = 0.0;
+  bool solved = false, reset = false;
+};
+
+ChildPeak SpawnChild(const std::string& pipeline, const std::string& case_name) {
+  ChildPeak out;
+  int fd[2];
+  if (pipe(fd) != 0) return out;
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, fd[1], STDOUT_FILENO);
+  posix_spawn_file_actions_addclose(&actions, fd[0]);
+  std::string exe = "/proc/self/exe";
+  std::vector<std::string> args = {"calib_imagecal_harness", "--child", pipeline, case_name};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  close(fd[1]);
+  if (rc != 0) {
+    close(fd[0]);
+    return out;
+  }
+  std::string text;
+  char buf[256];
+  for (ssize_t k; (k = read(fd[0], buf, sizeof buf)) > 0;) text.append(buf, static_cast<size_t>(k));
+  close(fd[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  int solved = 0, reset = 0;
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0 &&
+      std::sscanf(text.c_str(), "%ld %ld %lf %d %d", &out.peak_kb, &out.start_kb, &out.wall_s, &solved, &reset) == 5) {
+    out.ok = true;
+    out.solved = solved != 0;
+    out.reset = reset != 0;
+  }
   return out;
+}
+
+void PrintAccuracy(const char* who, const Outcome& o, const SetWithTruth& s) {
+  if (!o.ok) {
+    std::printf("  %-8s failed: %s\n", who, o.error.c_str());
+    return;
+  }
+  std::printf("  %-8s focal err %7.3f%%   pp err (%+6.2f, %+6.2f) px   k1 %s   max rot err %.4f deg   frames %d\n", who,
+              100.0 * (o.focal / s.k.fx - 1.0), o.cx - s.k.cx, o.cy - s.k.cy,
+              o.has_k1 ? (std::to_string(o.k1).substr(0, 7) + " (true " + std::to_string(s.k1).substr(0, 5) + ")").c_str()
+                       : "not estimated",
+              o.max_rot_deg, o.frames_placed);
+}
+
+void TimeCase(const Case& c, int reps) {
+  auto s = Render(c);
+  if (!s) {
+    std::fprintf(stderr, "render: %s\n", s.error().message.c_str());
+    return;
+  }
+  std::vector<double> ours_w, ours_c, cv_w, cv_c, ratio;
+  std::vector<double> ours_st[4], cv_st[4];
+  Outcome ours, cv;
+  for (int rep = 0; rep < reps; ++rep) {
+    // Alternated, so that a change of machine load hits both.
+    ours = RunOurs(*s);
+    cv = RunOpenCv(*s);
+    ours_w.push_back(ours.wall_s), ours_c.push_back(ours.cpu_s);
+    cv_w.push_back(cv.wall_s), cv_c.push_back(cv.cpu_s);
+    ratio.push_back(ours.wall_s / cv.wall_s);
+    for (int k = 0; k < 4; ++k) ours_st[k].push_back(ours.stage_s[k]), cv_st[k].push_back(cv.stage_s[k]);
+  }
+  std::printf("%s (f = %.0f px, pp (%.1f, %.1f), k1 = %.2f, noise sigma 2), medians of %d run%s\n", c.name, s->k.fx,
+              s->k.cx, s->k.cy, s->k1, reps, reps == 1 ? "" : "s");
+  std::printf("  %-40s %8s %8s\n", "ptzcal", "wall s", "");
+  const char* ours_names[4] = {"detect (SIFT)", "match", "homography", "solve (closed form + bundle)"};
+  const char* cv_names[4] = {"computeImageFeatures (SIFT)", "BestOf2NearestMatcher + component", "HomographyBasedEstimator",
+                             "BundleAdjusterRay"};
+  for (int k = 0; k < 4; ++k) std::printf("    %-38s %8.3f\n", ours_names[k], Median(ours_st[k]));
+  std::printf("    %-38s %8.3f   (cpu %.3f s)\n", "end to end", Median(ours_w), Median(ours_c));
+  std::printf("  %-40s\n", "OpenCV detail");
+  for (int k = 0; k < 4; ++k) std::printf("    %-38s %8.3f\n", cv_names[k], Median(cv_st[k]));
+  std::printf("    %-38s %8.3f   (cpu %.3f s)\n", "end to end", Median(cv_w), Median(cv_c));
+  const double r = Median(ratio);
+  std::printf("  ratio ptzcal / OpenCV wall time: %.3f (median of per-run ratios; target <= 0.35: %s)\n", r,
+              r <= 0.35 ? "met" : "NOT MET");
+  PrintAccuracy("ptzcal", ours, *s);
+  PrintAccuracy("OpenCV", cv, *s);
+  std::printf("\n");
+}
+
+void MemoryTable(bool opencv_large) {
+  std::printf("peak RSS, each pipeline alone in a fresh process (VmHWM after the frames are rendered)\n");
+  std::printf("  %-22s %-8s %10s %12s %8s %s\n", "case", "pipeline", "peak MB", "frames+libs", "wall s", "target");
+  for (const Case* c : {&kSmall, &kLarge}) {
+    const double target_mb = c == &kSmall ? 150.0 : 400.0;
+    for (const char* p : {"ptzcal", "opencv"}) {
+      if (c == &kLarge && !opencv_large && std::strcmp(p, "opencv") == 0) continue;
+      const ChildPeak k = SpawnChild(std::strcmp(p, "ptzcal") == 0 ? "ours" : "opencv", c == &kSmall ? "small" : "large");
+      if (!k.ok) {
+        std::printf("  %-22s %-8s child failed\n", c->name, p);
+        continue;
+      }
+      const double mb = k.peak_kb / 1024.0;
+      std::printf("  %-22s %-8s %10.1f %12.1f %8.2f %s%s%s\n", c->name, p, mb, k.start_kb / 1024.0, k.wall_s,
+                  std::strcmp(p, "ptzcal") == 0 ? (mb <= target_mb ? "met (<= " : "NOT MET (<= ") : "(",
+                  std::to_string(static_cast<int>(target_mb)).c_str(), " MB)");
+      if (!k.solved) std::printf("    (that run did not solve)\n");
+      if (!k.reset) std::printf("    (the peak could not be reset: it includes rendering)\n");
+    }
+  }
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  int reps = 5;
-  for (int i = 1; i + 1 < argc; ++i)
-    if (std::strcmp(argv[i], "--reps") == 0) reps = std::max(1, std::atoi(argv[i + 1]));
-  SyntheticSetOptions so;
-  SyntheticZoomSetting s;
-  s.intrinsics = Intrinsics::SquarePixels(1000.0, 328.0, 235.0);
-  s.distortion = Distortion::Identity(DistortionModel::kPoly);
-  s.distortion.coeffs[0] = -0.05;
-  s.offsets_fov = GridOffsets(0.45, 0.45);
-  so.settings = {s};
-  so.noise_sigma = 2.0;
-  so.seed = 5;
-  auto set = RenderSyntheticSet(so);
-  if (!set) {
-    std::fprintf(stderr, "render: %s\n", set.error().message.c_str());
-    return 1;
-  }
-  std::vector<double> det, det_c, mat, mat_c, hom, hom_c, sol, sol_c, tot, tot_c, cv_w, cv_c;
-  double our_focal = 0.0, our_angle = 0.0, cv_focal = 0.0, cv_angle = 0.0;
-  int pairs_tried = 0, pairs_ok = 0, tracks = 0, observations = 0, iterations = 0;
-  bool cv_ok = true;
-  for (int rep = 0; rep < reps; ++rep) {
-    const double w0 = Wall(), c0 = Cpu();
-    auto r = SelfCalibrateFromImages(set->frames, ImageSelfCalOptions{});
-    const double w1 = Wall(), c1 = Cpu();
-    if (!r) {
-      std::fprintf(stderr, "selfcal: %s\n", r.error().message.c_str());
-      return 1;
+  if (argc == 4 && std::strcmp(argv[1], "--child") == 0) return ChildMain(argv[2], argv[3]);
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
+  int reps = 5, large_reps = 0;
+  bool memory = true, opencv_large = false;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--reps") == 0 && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i]));
+    else if (std::strcmp(argv[i], "--large-reps") == 0 && i + 1 < argc) large_reps = std::max(0, std::atoi(argv[++i]));
+    else if (std::strcmp(argv[i], "--no-memory") == 0) memory = false;
+    else if (std::strcmp(argv[i], "--opencv-large-memory") == 0) opencv_large = true;
+    else {
+      std::fprintf(stderr, "usage: %s [--reps N] [--large-reps N] [--no-memory] [--opencv-large-memory]\n", argv[0]);
+      return 2;
     }
-    det.push_back(r->timing.detect_s), det_c.push_back(r->timing.detect_cpu_s);
-    mat.push_back(r->timing.match_s), mat_c.push_back(r->timing.match_cpu_s);
-    hom.push_back(r->timing.homography_s), hom_c.push_back(r->timing.homography_cpu_s);
-    sol.push_back(r->timing.solve_s), sol_c.push_back(r->timing.solve_cpu_s);
-    tot.push_back(w1 - w0), tot_c.push_back(c1 - c0);
-    if (!r->bundle) {
-      std::fprintf(stderr, "selfcal: %s\n", r->result.error.c_str());
-      return 1;
-    }
-    our_focal = r->bundle->intrinsics[0].fx;
-    pairs_tried = static_cast<int>(r->pairs.size());
-    pairs_ok = static_cast<int>(std::count_if(r->pairs.begin(), r->pairs.end(),
-                                              [](const ImagePairReport& p) { return p.status == vision::PairStatus::kOk; }));
-    tracks = r->num_tracks;
-    observations = r->num_observations;
-    iterations = r->bundle->iterations;
-    our_angle = 0.0;
-    for (size_t b = 0; b < r->bundle_frames.size(); ++b)
-      our_angle = std::max(our_angle, AngleErrorDeg(r->bundle->frames[b].ref_from_cam, set->truth[r->bundle_frames[b]].ref_from_cam));
-    const CvRun c = RunOpenCv(*r, *set);
-    cv_ok = cv_ok && c.ok;
-    cv_w.push_back(c.wall_s), cv_c.push_back(c.cpu_s);
-    cv_focal = c.focal, cv_angle = c.max_angle_err_deg;
   }
-  const double f_true = s.intrinsics.fx;
-  std::printf("9-frame 640x480 pan-tilt set, f = %.0f px, k1 = %.2f, noise sigma 2; medians of %d runs\n\n", f_true,
-              s.distortion.coeffs[0], reps);
-  std::printf("pairs matched %d (%d registered), %d tracks, %d observations, %d bundle iterations\n\n",
-              pairs_tried, pairs_ok, tracks, observations, iterations);
-  std::printf("%-34s %10s %10s\n", "stage (ours)", "wall s", "cpu s");
-  std::printf("%-34s %10.4f %10.4f\n", "detect (SIFT)", Median(det), Median(det_c));
-  std::printf("%-34s %10.4f %10.4f\n", "match", Median(mat), Median(mat_c));
-  std::printf("%-34s %10.4f %10.4f\n", "homography (LMedS)", Median(hom), Median(hom_c));
-  std::printf("%-34s %10.4f %10.4f\n", "solve (closed form + bundle)", Median(sol), Median(sol_c));
-  std::printf("%-34s %10.4f %10.4f   (target < 1.5 s)\n\n", "end to end", Median(tot), Median(tot_c));
-  std::printf("%-34s %10s %10s %12s %14s\n", "on the same matches", "wall s", "cpu s", "focal err %", "max rot err deg");
-  std::printf("%-34s %10.4f %10.4f %12.4f %14.4f\n", "ours: solve stage", Median(sol), Median(sol_c),
-              100.0 * std::abs(our_focal / f_true - 1.0), our_angle);
-  if (cv_ok)
-    std::printf("%-34s %10.4f %10.4f %12.4f %14.4f\n", "OpenCV HomographyBased+BARay", Median(cv_w), Median(cv_c),
-                100.0 * std::abs(cv_focal / f_true - 1.0), cv_angle);
-  else
-    std::printf("OpenCV's estimators failed on these matches\n");
+  double load[3] = {0, 0, 0};
+  if (getloadavg(load, 3) == 3) std::printf("machine load average at start: %.2f %.2f %.2f (%ld cores)\n\n", load[0], load[1], load[2], sysconf(_SC_NPROCESSORS_ONLN));
+  TimeCase(kSmall, reps);
+  if (large_reps > 0) TimeCase(kLarge, large_reps);
+  if (memory) MemoryTable(opencv_large);
+  if (getloadavg(load, 3) == 3) std::printf("\nmachine load average at end: %.2f %.2f %.2f\n", load[0], load[1], load[2]);
   return 0;
 }

@@ -69,32 +69,71 @@ Result<Features> DetectFeatures(const cv::Mat& image, const FeatureOptions& opti
   auto grey = AsGrey(image, "image");
   if (!grey) return std::unexpected(grey.error());
   if (options.max_features < 1) return MakeError(Errc::kInvalidArgument, "max_features must be >= 1");
+  if (!(options.max_detection_pixels >= 0.0)) return MakeError(Errc::kInvalidArgument, "max_detection_pixels must be >= 0");
+  // The detection image: halved by exact 2x2 means while too large (odd last rows/columns are
+  // dropped, which keeps the map between the two exact).
+  cv::Mat detect_on = *grey;
+  int scale = 1;
+  while (options.max_detection_pixels > 0.0 && static_cast<double>(detect_on.total()) > options.max_detection_pixels &&
+         detect_on.cols >= 64 && detect_on.rows >= 64) {
+    cv::Mat half;
+    cv::resize(detect_on(cv::Rect(0, 0, detect_on.cols / 2 * 2, detect_on.rows / 2 * 2)), half,
+               cv::Size(detect_on.cols / 2, detect_on.rows / 2), 0, 0, cv::INTER_AREA);
+    detect_on = half;
+    scale *= 2;
+  }
   Features f;
   f.detector = options.detector;
   switch (options.detector) {
     case DetectorType::kSift: {
       auto sift = cv::SIFT::create(options.max_features);
-      sift->detectAndCompute(*grey, cv::noArray(), f.keypoints, f.descriptors);
+      if (!options.sift_descriptors_one_octave_up) {
+        sift->detectAndCompute(detect_on, cv::noArray(), f.keypoints, f.descriptors);
+        break;
+      }
+      sift->detect(detect_on, f.keypoints);
+      if (f.keypoints.empty()) break;
+      // The keypoint relabelled one octave up, layer 0 (OpenCV's packing: octave in the low
+      // byte, layer in the next): cv::SIFT samples the descriptor there, over a window of the
+      // keypoint's own size (kp.size), at a quarter of the pixels.
+      std::vector<cv::KeyPoint> coarse = f.keypoints;
+      for (cv::KeyPoint& kp : coarse) {
+        int octave = kp.octave & 255;
+        octave = octave < 128 ? octave : (-128 | octave);
+        kp.octave = (octave + 1) & 255;
+      }
+      sift->compute(detect_on, coarse, f.descriptors);
+      if (coarse.size() != f.keypoints.size()) {  // cv::SIFT keeps provided keypoints; be sure
+        f.keypoints = std::move(coarse);
+        for (cv::KeyPoint& kp : f.keypoints) kp.octave = (((kp.octave & 255) - 1) & 255);
+      }
       break;
     }
     case DetectorType::kOrb: {
       auto orb = cv::ORB::create(options.max_features, kOrbScaleFactor);
-      orb->detectAndCompute(*grey, cv::noArray(), f.keypoints, f.descriptors);
+      orb->detectAndCompute(detect_on, cv::noArray(), f.keypoints, f.descriptors);
       break;
     }
     case DetectorType::kAkaze: {
       auto akaze = cv::AKAZE::create();
       akaze->setThreshold(options.akaze_threshold);
-      akaze->detect(*grey, f.keypoints);
+      akaze->detect(detect_on, f.keypoints);
       cv::KeyPointsFilter::retainBest(f.keypoints, options.max_features);
-      if (!f.keypoints.empty()) akaze->compute(*grey, f.keypoints, f.descriptors);
+      if (!f.keypoints.empty()) akaze->compute(detect_on, f.keypoints, f.descriptors);
       break;
     }
   }
   f.points.reserve(f.keypoints.size());
-  for (const cv::KeyPoint& kp : f.keypoints) {
-    const cv::Point2d p = UnbiasedKeypoint(kp, options.detector, grey->size(), kOrbScaleFactor);
-    f.points.push_back(FromOpenCvPixel({p.x, p.y}));
+  for (cv::KeyPoint& kp : f.keypoints) {
+    const cv::Point2d p = UnbiasedKeypoint(kp, options.detector, detect_on.size(), kOrbScaleFactor);
+    // Pixel k of the detection image is the mean of input pixels scale*k .. scale*k + scale - 1:
+    // in the project's convention (corners at integers) a plain scaling.
+    f.points.push_back(scale * FromOpenCvPixel({p.x, p.y}));
+    if (scale > 1) {
+      const Eigen::Vector2d raw = ToOpenCvPixel(scale * FromOpenCvPixel({kp.pt.x, kp.pt.y}));
+      kp.pt = cv::Point2f(static_cast<float>(raw.x()), static_cast<float>(raw.y()));
+      kp.size *= static_cast<float>(scale);
+    }
   }
   return f;
 }

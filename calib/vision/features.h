@@ -39,10 +39,19 @@ struct FeatureOptions {
   DetectorType detector = DetectorType::kSift;
   int max_features = 4000;  // strongest kept (SIFT, ORB; AKAZE by its response)
   double akaze_threshold = 0.0005;
+  // Detection runs on the image halved (cv::INTER_AREA, exact 2x2 means) until it has at most
+  // this many pixels; points are mapped back to the input exactly. SIFT doubles its input, so a
+  // 1620x1080 frame would otherwise build a float pyramid of 3240x2160 levels (about 400 MB).
+  // 0: always the full image.
+  double max_detection_pixels = 0.6e6;
+  // SIFT: descriptors sampled one octave above the keypoint's (the keypoint's scale, blurred at
+  // most 2^(2/3) more): a quarter of the pixels per descriptor, and no doubled image to build a
+  // second time. Positions are unchanged (they come from the detection).
+  bool sift_descriptors_one_octave_up = true;
 };
 
 struct Features {
-  std::vector<cv::KeyPoint> keypoints;  // OpenCV convention, as detected
+  std::vector<cv::KeyPoint> keypoints;  // OpenCV convention, as detected, in input pixels
   std::vector<Eigen::Vector2d> points;  // project convention: unbiased keypoint + (0.5, 0.5)
   cv::Mat descriptors;                  // one row per keypoint (float for SIFT, binary otherwise)
   DetectorType detector = DetectorType::kSift;
