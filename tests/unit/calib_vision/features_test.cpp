@@ -96,6 +96,42 @@ TEST_P(VisionDetectorTest, KeypointsAreUnbiasedUnderMirroring) {
   }
 }
 
+// Detection on a halved image (max_detection_pixels below the frame's area) maps its points back
+// to the input exactly: mirroring still shows no bias, and the points span the input, not the
+// half-size image.
+TEST(VisionDetectFeatures, HalvedDetectionIsUnbiasedUnderMirroring) {
+  auto frame = SharedRenderer().Render(DefaultSpec());
+  ASSERT_TRUE(frame.has_value());
+  const cv::Mat& image = frame->grey;
+  ASSERT_EQ(image.cols % 2, 0);
+  FeatureOptions fo;
+  fo.max_features = 3000;
+  fo.max_detection_pixels = 0.3 * static_cast<double>(image.total());
+  auto f = DetectFeatures(image, fo);
+  ASSERT_TRUE(f.has_value());
+  double max_u = 0.0;
+  for (const Eigen::Vector2d& p : f->points) max_u = std::max(max_u, p.x());
+  EXPECT_GT(max_u, 0.9 * image.cols);
+  cv::Mat mirrored;
+  cv::flip(image, mirrored, 1);
+  auto g = DetectFeatures(mirrored, fo);
+  ASSERT_TRUE(g.has_value());
+  double sum = 0.0;
+  int n = 0;
+  for (const Eigen::Vector2d& p : f->points) {
+    const Eigen::Vector2d q(image.cols - p.x(), p.y());
+    double best = 0.5;
+    const Eigen::Vector2d* partner = nullptr;
+    for (const Eigen::Vector2d& r : g->points)
+      if ((r - q).norm() < best) best = (r - q).norm(), partner = &r;
+    if (partner == nullptr) continue;
+    sum += p.x() + partner->x() - image.cols;
+    ++n;
+  }
+  ASSERT_GT(n, 150);
+  EXPECT_NEAR(sum / n / 2.0, 0.0, 0.04) << n << " features";
+}
+
 // Guided by the true homography, matching finds the true partners, at least as many as brute
 // force finds correct ones (the ratio test among the few candidates near the prediction rejects
 // less); guided by a homography 60 px off, no feature's true partner is a candidate, so what
