@@ -11,6 +11,7 @@
 #include <mutex>
 #include <numeric>
 #include <thread>
+#include <malloc.h>
 #include <time.h>
 
 #include "calib/core/rotation.h"
@@ -270,14 +271,22 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
   const int threads = options.num_threads > 0 ? options.num_threads
                                               : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 
-  // 1. Features.
+  // 1. Features, as many frames at once as the detection memory budget allows.
+  int detect_threads = threads;
+  if (options.detection_memory_mb > 0.0) {
+    double pixels = static_cast<double>(size.width) * size.height;
+    while (options.features.max_detection_pixels > 0.0 && pixels > options.features.max_detection_pixels) pixels /= 4.0;
+    const double bytes_per_pixel = options.features.detector == vision::DetectorType::kSift ? 235.0 : 60.0;
+    const double per_frame_mb = pixels * bytes_per_pixel / (1024.0 * 1024.0);
+    detect_threads = std::clamp(static_cast<int>(options.detection_memory_mb / per_frame_mb), 1, threads);
+  }
   auto t0 = Clock::now();
   const double c0 = CpuSeconds();
   std::vector<vision::Features> features(n);
   std::vector<std::optional<Error>> detect_errors(n);
   std::mutex progress_mutex;
   int detected = 0;
-  ParallelFor(n, threads, [&](int i) {
+  ParallelFor(n, detect_threads, [&](int i) {
     if (cancelled()) return;
     cv::Mat grey = frames[i].grey;
     if (grey.type() == CV_8UC3) cv::cvtColor(frames[i].grey, grey, cv::COLOR_BGR2GRAY);
@@ -298,6 +307,9 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
   if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
   for (const auto& e : detect_errors)
     if (e) return std::unexpected(*e);
+  // The detectors' pyramids are freed but glibc keeps such blocks for reuse: give them back, so
+  // that the rest of the run (and a daemon between runs) does not sit on them.
+  malloc_trim(0);
   out.timing.detect_s = Seconds(t0, Clock::now());
   out.timing.detect_cpu_s = CpuSeconds() - c0;
 

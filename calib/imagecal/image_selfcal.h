@@ -55,6 +55,11 @@ struct ImageSelfCalOptions {
   // Threads for detection, pair registration and the bundle; 0: one per core. The result does
   // not depend on it beyond the bundle's rounding (Ceres sums per thread).
   int num_threads = 0;
+  // Frames are detected concurrently only as far as their detectors' scratch memory fits in this
+  // budget (at least one at a time): cv::SIFT builds a float pyramid of its doubled input, about
+  // 235 bytes per detection pixel (72 MB for 640x480), which is most of the pipeline's peak
+  // memory. One detection at a time still uses every core inside OpenCV. 0: no limit.
+  double detection_memory_mb = 100.0;
   // Pairs other than those with the reference are registered when the images are predicted to
   // overlap by at least this fraction (from the first estimates of focal length and rotation).
   double min_predicted_overlap = 0.2;
