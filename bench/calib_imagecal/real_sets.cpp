@@ -7,7 +7,9 @@
 // common size about their centres, and the line says so. No reference values: the sets have no
 // published calibration.
 //
-//   calib_imagecal_real_sets DIR [--runs N]   (N > 1 repeats each set and prints the spread)
+//   calib_imagecal_real_sets DIR [--runs N] [--max-detection-pixels P] [--fine-descriptors]
+// --runs N repeats each set; the other two set vision::FeatureOptions (to compare with detection
+// at full resolution and descriptors at the keypoint's own octave).
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -58,7 +60,7 @@ std::vector<fs::path> ImagesIn(const fs::path& dir) {
 }
 
 // Child: one set, one line of results on stdout (tab-separated fields, see Print).
-int RunSet(const fs::path& dir) {
+int RunSet(const fs::path& dir, double max_detection_pixels, bool fine_descriptors) {
   const auto paths = ImagesIn(dir);
   std::vector<ImageFrame> frames;
   int min_w = 1 << 30, min_h = 1 << 30, max_w = 0, max_h = 0;
@@ -86,7 +88,10 @@ int RunSet(const fs::path& dir) {
   }
   images.clear();
   const auto t0 = std::chrono::steady_clock::now();
-  auto r = SelfCalibrateFromImages(frames, ImageSelfCalOptions{});
+  ImageSelfCalOptions options;
+  if (max_detection_pixels >= 0.0) options.features.max_detection_pixels = max_detection_pixels;
+  if (fine_descriptors) options.features.sift_descriptors_one_octave_up = false;
+  auto r = SelfCalibrateFromImages(frames, options);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const long peak_kb = StatusKb("VmHWM");
   std::string status, focal = "-", pp = "-", pp_off = "-", k1 = "-", rms = "-", left = "", placed = "-", prior = "", why = "";
@@ -101,12 +106,16 @@ int RunSet(const fs::path& dir) {
     if (p.termination && !p.converged) why = *p.termination;
     if (p.ok && !p.frames.empty()) {
       const Intrinsics& k = p.frames[0].intrinsics;
-      std::snprintf(buf, sizeof buf, "%.1f", k.fx), focal = buf;
-      std::snprintf(buf, sizeof buf, "(%.1f, %.1f)", k.cx, k.cy), pp = buf;
+      auto unobservable = [&](const char* name) {
+        return std::find(p.unobservable.begin(), p.unobservable.end(), name) != p.unobservable.end();
+      };
+      // Where the solver stopped, but said as what it is: an unobservable value is no estimate.
+      std::snprintf(buf, sizeof buf, unobservable("focal") ? "unobservable (%.1f)" : "%.1f", k.fx), focal = buf;
+      std::snprintf(buf, sizeof buf, unobservable("principal_point") ? "unobservable (%.1f, %.1f)" : "(%.1f, %.1f)", k.cx, k.cy), pp = buf;
       std::snprintf(buf, sizeof buf, "(%+.1f, %+.1f)", k.cx - 0.5 * min_w, k.cy - 0.5 * min_h), pp_off = buf;
       const Distortion* d = p.distortion ? &*p.distortion : p.frames[0].distortion ? &*p.frames[0].distortion : nullptr;
-      const bool dist_unobs = std::find(p.unobservable.begin(), p.unobservable.end(), "distortion") != p.unobservable.end();
-      if (d && !dist_unobs && !d->coeffs.empty()) std::snprintf(buf, sizeof buf, "%+.4f", d->coeffs[0]), k1 = buf;
+      if (unobservable("distortion")) k1 = "unobservable";
+      else if (d && !d->coeffs.empty()) std::snprintf(buf, sizeof buf, "%+.4f", d->coeffs[0]), k1 = buf;
       std::snprintf(buf, sizeof buf, "%.3f", p.rms_px), rms = buf;
     }
     placed = std::to_string(p.frames.size()) + "/" + std::to_string(frames.size());
@@ -119,7 +128,7 @@ int RunSet(const fs::path& dir) {
   return 0;
 }
 
-std::string Spawn(const fs::path& set) {
+std::string Spawn(const fs::path& set, const std::vector<std::string>& options) {
   int fd[2];
   if (pipe(fd) != 0) return "";
   posix_spawn_file_actions_t actions;
@@ -127,6 +136,7 @@ std::string Spawn(const fs::path& set) {
   posix_spawn_file_actions_adddup2(&actions, fd[1], STDOUT_FILENO);
   posix_spawn_file_actions_addclose(&actions, fd[0]);
   std::vector<std::string> args = {"calib_imagecal_real_sets", "--one", set.string()};
+  args.insert(args.end(), options.begin(), options.end());
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -150,14 +160,30 @@ std::string Spawn(const fs::path& set) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 3 && std::strcmp(argv[1], "--one") == 0) return RunSet(argv[2]);
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s DIR [--runs N]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s DIR [--runs N] [--max-detection-pixels P] [--fine-descriptors]\n", argv[0]);
     return 2;
   }
   int runs = 1;
-  for (int i = 2; i + 1 < argc; ++i)
-    if (std::strcmp(argv[i], "--runs") == 0) runs = std::max(1, std::atoi(argv[i + 1]));
+  double max_detection_pixels = -1.0;
+  bool fine_descriptors = false;
+  std::vector<std::string> child_options;
+  const bool child = std::strcmp(argv[1], "--one") == 0;
+  for (int i = child ? 3 : 2; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--runs") == 0 && i + 1 < argc) {
+      runs = std::max(1, std::atoi(argv[++i]));
+    } else if (std::strcmp(argv[i], "--max-detection-pixels") == 0 && i + 1 < argc) {
+      max_detection_pixels = std::atof(argv[++i]);
+      child_options.insert(child_options.end(), {"--max-detection-pixels", argv[i]});
+    } else if (std::strcmp(argv[i], "--fine-descriptors") == 0) {
+      fine_descriptors = true;
+      child_options.push_back(argv[i]);
+    } else {
+      std::fprintf(stderr, "unknown option %s\n", argv[i]);
+      return 2;
+    }
+  }
+  if (child) return argc >= 3 ? RunSet(argv[2], max_detection_pixels, fine_descriptors) : 2;
   const fs::path root = argv[1];
   std::error_code ec;
   if (!fs::is_directory(root, ec)) {
@@ -176,6 +202,6 @@ int main(int argc, char** argv) {
   std::printf("set\timages\tstatus\tfocal px\tprincipal point\tpp - centre\tk1\tRMS px\tplaced\tleft out\tprior-dominated\twall s\tpeak RSS MB\tnote\twhy\n");
   for (const fs::path& s : sets)
     for (int k = 0; k < runs; ++k)
-      std::printf("%s\t%zu\t%s\n", s.filename().c_str(), ImagesIn(s).size(), Spawn(s).c_str());
+      std::printf("%s\t%zu\t%s\n", s.filename().c_str(), ImagesIn(s).size(), Spawn(s, child_options).c_str());
   return 0;
 }
