@@ -45,9 +45,10 @@ struct FeatureOptions {
   // 0: always the full image.
   double max_detection_pixels = 0.6e6;
   // SIFT: descriptors sampled one octave above the keypoint's (the keypoint's scale, blurred at
-  // most 2^(2/3) more): a quarter of the pixels per descriptor, and no doubled image to build a
-  // second time. Positions are unchanged (they come from the detection).
-  bool sift_descriptors_one_octave_up = true;
+  // most 2^(2/3) more): a quarter of the pixels per descriptor (0.25 s -> 0.165 s per 640x480
+  // frame), positions unchanged. Off by default: the blurred descriptors lost most registrations
+  // of a set with +-1 EV exposure steps, vignetting and movers.
+  bool sift_descriptors_one_octave_up = false;
 };
 
 struct Features {
