@@ -44,7 +44,7 @@ ptzcal_target_options(ptzcald_fakes)
 # examples of docs/config.md), and with devices absent.
 ptzcal_add_test(daemon_drivers_test
   SRCS daemon_drivers_test.cpp
-  DEPS ptzcal_daemon_fixture ptzcal_drivers_sim
+  DEPS ptzcal_daemon_fixture ptzcal_drivers_sim ptzcal_onvif_sim
   TIMEOUT 180)
 target_compile_definitions(daemon_drivers_test PRIVATE PTZCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(daemon_drivers_test ptzcald ptzcald_fakes)
@@ -57,6 +57,15 @@ ptzcal_add_test(daemon_lens_test
   LABELS slow
   TIMEOUT 1800)
 add_dependencies(daemon_lens_test ptzcald)
+
+# The 30x zoom at eight settings: about 9 minutes, more than CI's budget, so its own label, left
+# out of the presets' test runs (`ctest --test-dir build/default -L long`, docs/contributing.md).
+ptzcal_add_test(daemon_zoom_range_test
+  SRCS daemon_zoom_range_test.cpp
+  DEPS ptzcal_daemon_fixture ptzcal_daemon_server
+  LABELS long
+  TIMEOUT 2400)
+add_dependencies(daemon_zoom_range_test ptzcald)
 
 ptzcal_add_test(daemon_head_test
   SRCS daemon_head_test.cpp
