@@ -1,4 +1,5 @@
 #include "tools/rtsp_sim/rtsp_sim_server.h"
+#include "drivers/common/image_cv.h"
 
 #include <gst/app/gstappsrc.h>
 #include <gst/gst.h>
@@ -255,7 +256,7 @@ void RtspSimServer::Feed() {
     auto frame = renderer_->Grab(1000);
     if (!frame) continue;
     const uint64_t serial = ++serial_;
-    cv::Mat grey = frame->grey;
+    cv::Mat grey = drivers::AsMat(frame->grey);
     if (options_.stamp_serial) StampSerial(grey, serial);
     {
       std::lock_guard lock(times_mutex_);

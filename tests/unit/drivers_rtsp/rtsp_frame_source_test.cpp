@@ -15,6 +15,7 @@
 #include <opencv2/core.hpp>
 
 #include "drivers/mock/mock_ptz.h"
+#include "drivers/common/image_cv.h"
 #include "drivers/mock/synthetic_frame_source.h"
 #include "drivers/registry/registry.h"
 #include "drivers/rtsp/rtsp_frame_source.h"
@@ -81,7 +82,7 @@ cv::Mat DirectRender(const SyntheticCamera& camera, double pan_deg, double tilt_
   pose.tilt_deg = tilt_deg;
   auto f = source->Grab(1000);
   EXPECT_TRUE(f);
-  return f ? f->grey.clone() : cv::Mat();
+  return f ? AsMat(f->grey).clone() : cv::Mat();
 }
 
 // Mean absolute difference below the stamp row.
@@ -123,16 +124,16 @@ TEST_F(RtspSourceTest, FramesShowWhatTheHeadPointsAt) {
   ASSERT_TRUE(source.Start());
   auto f = source.Grab(kFirstFrameMs);
   ASSERT_TRUE(f) << f.error().ToString();
-  EXPECT_EQ(f->grey.type(), CV_8UC1);
-  EXPECT_EQ(f->grey.cols, 480);
-  EXPECT_EQ(f->grey.rows, 360);
+  EXPECT_EQ(AsMat(f->grey).type(), CV_8UC1);
+  EXPECT_EQ(AsMat(f->grey).cols, 480);
+  EXPECT_EQ(AsMat(f->grey).rows, 360);
   EXPECT_EQ(source.Width(), 480);
-  EXPECT_TRUE(RtspSimServer::ReadSerialStamp(f->grey).has_value());
+  EXPECT_TRUE(RtspSimServer::ReadSerialStamp(AsMat(f->grey)).has_value());
   // Closer to the view at the pose than to one 3 degrees away, and close in absolute terms
   // (what JPEG at quality 90 leaves).
   const cv::Mat here = DirectRender(TestCamera(), 20.0, 5.0);
   const cv::Mat there = DirectRender(TestCamera(), 23.0, 5.0);
-  const double d_here = Difference(f->grey, here), d_there = Difference(f->grey, there);
+  const double d_here = Difference(AsMat(f->grey), here), d_there = Difference(AsMat(f->grey), there);
   EXPECT_LT(d_here, 4.0);
   EXPECT_LT(d_here * 3, d_there);
   EXPECT_TRUE(source.CurrentFault().empty());
@@ -151,8 +152,8 @@ TEST_F(RtspSourceTest, H264StreamDecodes) {
   ASSERT_TRUE(source.Start());
   auto f = source.Grab(kFirstFrameMs);
   ASSERT_TRUE(f) << f.error().ToString();
-  EXPECT_EQ(f->grey.cols, 480);
-  EXPECT_LT(Difference(f->grey, DirectRender(TestCamera(), 0.0, 0.0)), 6.0);
+  EXPECT_EQ(AsMat(f->grey).cols, 480);
+  EXPECT_LT(Difference(AsMat(f->grey), DirectRender(TestCamera(), 0.0, 0.0)), 6.0);
 }
 
 TEST_F(RtspSourceTest, AGrabReturnsAFrameDecodedAfterItWasAsked) {
@@ -177,7 +178,7 @@ TEST_F(RtspSourceTest, AGrabReturnsAFrameDecodedAfterItWasAsked) {
     auto f = source.Grab(3000);
     ASSERT_TRUE(f) << f.error().ToString();
     EXPECT_GT(f->timestamp_ns, asked_ns);
-    auto serial = RtspSimServer::ReadSerialStamp(f->grey);
+    auto serial = RtspSimServer::ReadSerialStamp(AsMat(f->grey));
     ASSERT_TRUE(serial.has_value());
     auto rendered = server_->RenderTimeNs(*serial);
     ASSERT_TRUE(rendered.has_value());
@@ -185,7 +186,7 @@ TEST_F(RtspSourceTest, AGrabReturnsAFrameDecodedAfterItWasAsked) {
     latencies_ms.push_back((f->timestamp_ns - *rendered) / 1e6);
     const cv::Mat& want = moved ? after : before;
     const cv::Mat& stale = moved ? before : after;
-    EXPECT_LT(Difference(f->grey, want) * 3, Difference(f->grey, stale));
+    EXPECT_LT(Difference(AsMat(f->grey), want) * 3, Difference(AsMat(f->grey), stale));
   }
   std::sort(latencies_ms.begin(), latencies_ms.end());
   EXPECT_LT(latencies_ms.back(), 200.0);
@@ -194,7 +195,7 @@ TEST_F(RtspSourceTest, AGrabReturnsAFrameDecodedAfterItWasAsked) {
   auto a = source.Grab(2000), b = source.Grab(2000);
   ASSERT_TRUE(a && b);
   EXPECT_GT(b->sequence, a->sequence);
-  EXPECT_GT(*RtspSimServer::ReadSerialStamp(b->grey), *RtspSimServer::ReadSerialStamp(a->grey));
+  EXPECT_GT(*RtspSimServer::ReadSerialStamp(AsMat(b->grey)), *RtspSimServer::ReadSerialStamp(AsMat(a->grey)));
 }
 
 TEST_F(RtspSourceTest, AFrameFromBeforeTheGrabIsNeverHandedOut) {
@@ -215,7 +216,7 @@ TEST_F(RtspSourceTest, AFrameFromBeforeTheGrabIsNeverHandedOut) {
   server_->SetPaused(false);
   auto fresh = source.Grab(3000);
   ASSERT_TRUE(fresh) << fresh.error().ToString();
-  EXPECT_GT(*RtspSimServer::ReadSerialStamp(fresh->grey), last_sent);
+  EXPECT_GT(*RtspSimServer::ReadSerialStamp(AsMat(fresh->grey)), last_sent);
 }
 
 TEST_F(RtspSourceTest, RecoversAfterTheServerRestartsAndReportsTheOutage) {
@@ -249,7 +250,7 @@ TEST_F(RtspSourceTest, RecoversAfterTheServerRestartsAndReportsTheOutage) {
   auto back = source.Grab(kFirstFrameMs);
   ASSERT_TRUE(back) << back.error().ToString();
   const double recover_ms = (NowNs() - restarted_ns) / 1e6;
-  EXPECT_TRUE(RtspSimServer::ReadSerialStamp(back->grey).has_value());
+  EXPECT_TRUE(RtspSimServer::ReadSerialStamp(AsMat(back->grey)).has_value());
   EXPECT_TRUE(source.CurrentFault().empty()) << source.CurrentFault();
   EXPECT_GE(source.Stats().reopened, 1u);
   std::printf("outage reported %.0f ms after the server stopped; frames again %.0f ms after it restarted\n",
@@ -325,7 +326,7 @@ TEST(RtspSource, UdpTransportDeliversFrames) {
   ASSERT_TRUE(source.Start());
   auto f = source.Grab(kFirstFrameMs);
   ASSERT_TRUE(f) << f.error().ToString();
-  EXPECT_EQ(f->grey.rows, 360);
+  EXPECT_EQ(AsMat(f->grey).rows, 360);
 }
 
 }  // namespace
