@@ -5,8 +5,8 @@ pkg_check_modules(GSTREAMER REQUIRED IMPORTED_TARGET GLOBAL gstreamer-1.0 gstrea
 
 ptzcal_add_library(ptzcal_drivers_rtsp
   SRCS rtsp_frame_source.cpp rtsp_spec.cpp
-  DEPS ptzcal_driver_common opencv_core
-  PRIVATE_DEPS ptzcal_base_module_loader opencv_imgproc)
+  DEPS ptzcal_driver_common
+  PRIVATE_DEPS ptzcal_base_module_loader)
 
 add_library(ptzcal_rtsp_module MODULE rtsp_stream_gst.cpp)
 ptzcal_target_layer_includes(ptzcal_rtsp_module PRIVATE)

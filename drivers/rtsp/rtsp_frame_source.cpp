@@ -2,10 +2,10 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <cstring>
 #include <mutex>
 
-#include <opencv2/imgproc.hpp>
 
 #include "base/module_loader.h"
 
@@ -95,12 +95,16 @@ Result<Frame> RtspFrameSource::Grab(int timeout_ms) {
   width_ = raw->width;
   height_ = raw->height;
   if (raw->channels == 3) {
-    f.bgr = cv::Mat(raw->height, raw->width, CV_8UC3);
-    std::memcpy(f.bgr.data, raw->pixels.data(), raw->pixels.size());
-    cv::cvtColor(f.bgr, f.grey, cv::COLOR_BGR2GRAY);
+    f.bgr = Image::Make(raw->width, raw->height, 3);
+    std::memcpy(f.bgr.pixels.data(), raw->pixels.data(), std::min(raw->pixels.size(), f.bgr.pixels.size()));
+    f.grey = Image::Make(raw->width, raw->height, 1);
+    for (size_t i = 0; i < f.grey.pixels.size(); ++i) {
+      const uint8_t* p = f.bgr.pixels.data() + 3 * i;  // Rec. 601 luma, rounded as OpenCV's BGR2GRAY
+      f.grey.pixels[i] = static_cast<uint8_t>((4899 * p[2] + 9617 * p[1] + 1868 * p[0] + 8192) >> 14);
+    }
   } else {
-    f.grey = cv::Mat(raw->height, raw->width, CV_8UC1);
-    std::memcpy(f.grey.data, raw->pixels.data(), raw->pixels.size());
+    f.grey = Image::Make(raw->width, raw->height, 1);
+    std::memcpy(f.grey.pixels.data(), raw->pixels.data(), std::min(raw->pixels.size(), f.grey.pixels.size()));
   }
   return f;
 }
