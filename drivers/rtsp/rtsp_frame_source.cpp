@@ -1,22 +1,16 @@
 #include "drivers/rtsp/rtsp_frame_source.h"
 
-#include <time.h>
-
 #include <algorithm>
 #include <cstring>
 #include <mutex>
 
-
 #include "base/module_loader.h"
+#include "drivers/common/clock.h"
 
 namespace ptzcal::drivers {
 namespace {
 
-int64_t NowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+int64_t NowNs() { return MonotonicClock().NowNs(); }
 
 // The module, loaded once per process and never unloaded: GStreamer keeps threads and a registry
 // for the life of the process once initialised.

@@ -145,8 +145,11 @@ class GstRtspStream final : public RtspStream {
     }
     GstElement* src = gst_bin_get_by_name(GST_BIN(pipeline), "src");
     g_object_set(src, "location", options_.url.c_str(), "latency", static_cast<guint>(options_.latency_ms),
-                 "drop-on-latency", TRUE, "tcp-timeout", static_cast<guint64>(options_.connect_timeout_ms) * 1000,
+                 "drop-on-latency", options_.tcp ? FALSE : TRUE, "tcp-timeout", static_cast<guint64>(options_.connect_timeout_ms) * 1000,
                  nullptr);
+    // Over TCP nothing is lost, only late: a packet the jitter buffer dropped for lateness would
+    // leave a hole that an H.264 decoder conceals with grey (seen under load). Over UDP a late
+    // packet is as good as lost, and holding the buffer for it would only add latency.
     gst_util_set_object_arg(G_OBJECT(src), "protocols", options_.tcp ? "tcp" : "udp");
     gst_object_unref(src);
     // A client that joins a stream between key frames gets predicted frames with nothing to

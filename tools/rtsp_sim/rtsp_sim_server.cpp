@@ -4,7 +4,6 @@
 #include <gst/app/gstappsrc.h>
 #include <gst/gst.h>
 #include <gst/rtsp-server/rtsp-server.h>
-#include <time.h>
 
 #include <algorithm>
 #include <chrono>
@@ -16,11 +15,7 @@
 namespace ptzcal::sim_ip {
 namespace {
 
-int64_t NowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+int64_t NowNs() { return drivers::MonotonicClock().NowNs(); }
 
 constexpr int kStampBits = 32;
 constexpr int kStampBlock = 8;  // JPEG's block size: a block of one grey survives the encoding

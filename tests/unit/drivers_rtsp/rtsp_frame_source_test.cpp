@@ -153,7 +153,10 @@ TEST_F(RtspSourceTest, H264StreamDecodes) {
   auto f = source.Grab(kFirstFrameMs);
   ASSERT_TRUE(f) << f.error().ToString();
   EXPECT_EQ(AsMat(f->grey).cols, 480);
-  EXPECT_LT(Difference(AsMat(f->grey), DirectRender(TestCamera(), 0.0, 0.0)), 6.0);
+  EXPECT_LT(Difference(AsMat(f->grey), DirectRender(TestCamera(), 0.0, 0.0)), 6.0)
+      << "frame " << f->sequence << ": serial stamp "
+      << (RtspSimServer::ReadSerialStamp(AsMat(f->grey)) ? "readable" : "unreadable") << ", mean grey "
+      << cv::mean(AsMat(f->grey))[0];
 }
 
 TEST_F(RtspSourceTest, AGrabReturnsAFrameDecodedAfterItWasAsked) {
