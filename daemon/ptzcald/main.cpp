@@ -73,11 +73,7 @@ int PtzcaldMain(int argc, char** argv, const ptzcal::daemon::HardwareContext& co
   // SIGTERM, SIGINT and SIGHUP are read from a signalfd by the event loop, so they must be blocked
   // in every thread: block them before any thread exists (the simulated cameras and the device
   // thread inherit the mask).
-  sigset_t mask;
-  sigemptyset(&mask);
-  sigaddset(&mask, SIGTERM);
-  sigaddset(&mask, SIGINT);
-  sigaddset(&mask, SIGHUP);
+  const sigset_t mask = ShutdownSignals();
   pthread_sigmask(SIG_BLOCK, &mask, nullptr);
 
   // Severity words on a terminal, "<N>" prefixes for journald.

@@ -268,6 +268,22 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     return std::move(*f);
   };
 
+  // A settled view: the head moved and settled, one frame grabbed there and its features.
+  struct SettledView {
+    drivers::PtzPosition pose;
+    drivers::Frame frame;
+    FeaturesHandle features;
+  };
+  auto view_at = [&](const drivers::AbsoluteMove& m) -> Result<SettledView> {
+    auto at = move_and_settle(m);
+    if (!at) return std::unexpected(at.error());
+    auto f = grab();
+    if (!f) return std::unexpected(f.error());
+    auto feats = features_of(f->grey);
+    if (!feats) return std::unexpected(feats.error());
+    return SettledView{*at, std::move(*f), std::move(*feats)};
+  };
+
   // Settings in increasing zoom: each is reached from the one before by the zoom chain.
   std::vector<double> zooms = request.zoom_settings;
   std::sort(zooms.begin(), zooms.end());
@@ -318,15 +334,11 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       zm.pan_deg = home.pan_deg;
       zm.tilt_deg = home.tilt_deg;
       if (caps.has_zoom) zm.zoom = zoom;
-      auto at = move_and_settle(zm);
-      if (!at) return abort(Prefixed(where + ": ", at.error()));
-      auto f = grab();
-      if (!f) return abort(Prefixed(where + ": ", f.error()));
-      auto feats = features_of(f->grey);
-      if (!feats) return abort(Prefixed(where + ": ", feats.error()));
-      ref_pose = *at;
-      ref_frame = std::move(*f);
-      ref_features = std::move(*feats);
+      auto view = view_at(zm);
+      if (!view) return abort(Prefixed(where + ": ", view.error()));
+      ref_pose = view->pose;
+      ref_frame = std::move(view->frame);
+      ref_features = std::move(view->features);
       principal_point = calib::ImageSize{ref_frame.grey.width, ref_frame.grey.height}.Centre();
     } else {
       // Zoom with the head still, from the last calibrated setting; a step whose frames do not
@@ -345,15 +357,11 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         if (cancel) return abort(kCancelledError);
         drivers::AbsoluteMove zm;
         zm.zoom = target;
-        auto at = move_and_settle(zm);
-        if (!at) return abort(Prefixed(where + ": ", at.error()));
-        auto f = grab();
-        if (!f) return abort(Prefixed(where + ": ", f.error()));
-        auto feats = features_of(f->grey);
-        if (!feats) return abort(Prefixed(where + ": ", feats.error()));
-        const calib::ImageSize size{f->grey.width, f->grey.height};
+        auto view = view_at(zm);
+        if (!view) return abort(Prefixed(where + ": ", view.error()));
+        const calib::ImageSize size{view->frame.grey.width, view->frame.grey.height};
         const auto t_measure = SteadyClock::now();
-        const ZoomStepMeasurement m = vision.MeasureZoomStep(cur_features, *feats, size, cur_k, cur_d);
+        const ZoomStepMeasurement m = vision.MeasureZoomStep(cur_features, view->features, size, cur_k, cur_d);
         measure_s += since(t_measure);
         progress("zoom-step", ++steps, 0,
                  tagged({{"from", z_cur}, {"to", target}, {"registered", m.registered}, {"focal_ratio", m.focal_ratio},
@@ -373,10 +381,10 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         map_t = m.focal_ratio * map_t + m.translation_px;
         map_var = m.focal_ratio * m.focal_ratio * map_var + m.map_sd_px.cwiseAbs2();
         map_s *= m.focal_ratio;
-        cur_features = std::move(*feats);
+        cur_features = std::move(view->features);
         z_cur = target;
-        ref_pose = *at;
-        ref_frame = std::move(*f);
+        ref_pose = view->pose;
+        ref_frame = std::move(view->frame);
         target = zoom;
       }
       ref_features = std::move(cur_features);
@@ -428,15 +436,11 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         drivers::AbsoluteMove m;
         m.pan_deg = ref_pose.pan_deg + (pan_axis ? sign * d : 0.0);
         m.tilt_deg = ref_pose.tilt_deg + (pan_axis ? 0.0 : sign * d);
-        auto at = move_and_settle(m);
-        if (!at) return std::unexpected(at.error());
-        auto f = grab();
-        if (!f) return std::unexpected(f.error());
-        auto feats = features_of(f->grey);
-        if (!feats) return std::unexpected(feats.error());
+        auto view = view_at(m);
+        if (!view) return std::unexpected(view.error());
         const auto t_measure = SteadyClock::now();
-        const ProbeMeasurement pm = vision.MeasureProbe(ref_features, *feats, input.image_size, principal_point, ref_pose.pan_deg,
-                                                 ref_pose.tilt_deg, at->pan_deg, at->tilt_deg);
+        const ProbeMeasurement pm = vision.MeasureProbe(ref_features, view->features, input.image_size, principal_point,
+                                                 ref_pose.pan_deg, ref_pose.tilt_deg, view->pose.pan_deg, view->pose.tilt_deg);
         measure_s += since(t_measure);
         nlohmann::json ev = tagged({{"axis", pan_axis ? "pan" : "tilt"}, {"angle_deg", sign * d}, {"registered", pm.registered},
                                     {"motion_fraction", pm.motion_fraction}});

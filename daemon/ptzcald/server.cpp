@@ -155,16 +155,21 @@ void Server::OpenDevices() {
       });
 }
 
-int Server::Run() {
-  ServerState& s = *state_;
-  s.started_ms = s.now_ms();
-  event_fd_.reset(eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
-  timer_fd_.reset(timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC));
+sigset_t ShutdownSignals() {
   sigset_t mask;
   sigemptyset(&mask);
   sigaddset(&mask, SIGTERM);
   sigaddset(&mask, SIGINT);
   sigaddset(&mask, SIGHUP);
+  return mask;
+}
+
+int Server::Run() {
+  ServerState& s = *state_;
+  s.started_ms = s.now_ms();
+  event_fd_.reset(eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
+  timer_fd_.reset(timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC));
+  const sigset_t mask = ShutdownSignals();
   pthread_sigmask(SIG_BLOCK, &mask, nullptr);
   signal_fd_.reset(signalfd(-1, &mask, SFD_NONBLOCK | SFD_CLOEXEC));
   signal(SIGPIPE, SIG_IGN);

@@ -6,6 +6,8 @@
 // (docs/protocol.md).
 #pragma once
 
+#include <signal.h>
+
 #include <atomic>
 #include <functional>
 #include <memory>
@@ -18,6 +20,10 @@
 #include "drivers/common/unique_fd.h"
 
 namespace ptzcal::daemon {
+
+// SIGTERM, SIGINT and SIGHUP: the signals the event loop reads from a signalfd, so they must be
+// blocked in every thread (main blocks them before any thread exists; Run blocks them again).
+sigset_t ShutdownSignals();
 
 class Server final : private Outbox {
  public:
