@@ -51,7 +51,20 @@ Run Recalibrate(JsonClient& c, const std::vector<double>& zooms) {
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+  bool one_only = false, print_log = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--one") {
+      one_only = true;
+    } else if (a == "--log") {
+      print_log = true;
+    } else {
+      std::fprintf(stderr, "usage: %s [--one] [--log]\n  --one  only the 1-setting case\n  --log  print the daemon's log\n",
+                   argv[0]);
+      return 2;
+    }
+  }
   const std::string dir = ptzcal::testing::MakeTempDir("ptzcald-recal-bench-");
   DaemonProcess d(dir, "[monitor]\nenabled = false\n");
   if (!d.Start()) {
@@ -64,24 +77,34 @@ int main() {
   for (int i = 0; i < 8; ++i) eight.push_back(i / 7.0);
   const std::vector<std::pair<const char*, std::vector<double>>> cases = {{"1 zoom setting", {0.0}}, {"8 zoom settings", eight}};
 
-  std::printf("recalibration on the mock camera (640x480, 9 poses per zoom, default [recalibration])\n");
-  std::printf("%-16s %8s %8s %7s %8s %8s %9s %8s   target\n", "case", "wall s", "motion s", "ratio", "settle s", "grab s",
-              "measure s", "solve s");
+  double load[3] = {0, 0, 0};
+  if (FILE* f = std::fopen("/proc/loadavg", "r")) {
+    if (std::fscanf(f, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = load[1] = load[2] = 0;
+    std::fclose(f);
+  }
+  std::printf("recalibration on the mock camera (640x480, 9 poses per zoom, default [recalibration]); load %.2f %.2f %.2f\n",
+              load[0], load[1], load[2]);
+  std::printf("ratio: wall / motion (target <= 1.2x); /head: wall / (motion + settle)\n");
+  std::printf("%-16s %7s %8s %8s %7s %7s %7s %9s %8s %8s %8s\n", "case", "wall s", "motion s", "settle s", "ratio",
+              "/head", "grab s", "measure s", "feat w s", "solve s", "solve w s");
   bool all_ok = true;
   for (const auto& [name, zooms] : cases) {
+    if (one_only && zooms.size() > 1) continue;
     const Run r = Recalibrate(c, zooms);
     if (!r.ok) {
       std::printf("%-16s failed: %s\n", name, r.error.c_str());
       all_ok = false;
       continue;
     }
+    auto t = [&](const char* key) { return r.timing.value(key, 0.0); };
     const double wall = r.timing.value("wall_s", r.client_wall_s);
-    const double motion = r.timing.value("motion_s", 0.0);
-    std::printf("%-16s %8.1f %8.1f %6.2fx %8.1f %8.1f %9.1f %8.1f   <= 1.2x\n", name, wall, motion,
-                motion > 0 ? wall / motion : 0.0, r.timing.value("settle_s", 0.0), r.timing.value("grab_s", 0.0),
-                r.timing.value("measure_s", 0.0), r.timing.value("solve_s", 0.0));
+    const double motion = t("motion_s"), settle = t("settle_s");
+    std::printf("%-16s %7.1f %8.1f %8.1f %6.2fx %6.2fx %7.1f %9.1f %8.1f %8.1f %9.1f\n", name, wall, motion, settle,
+                motion > 0 ? wall / motion : 0.0, motion + settle > 0 ? wall / (motion + settle) : 0.0, t("grab_s"),
+                t("measure_s"), t("features_wait_s"), t("solve_s"), t("solve_wait_s"));
   }
   d.Stop();
+  if (print_log) std::printf("%s\n", d.log().c_str());
   std::filesystem::remove_all(dir);
   return all_ok ? 0 : 1;
 }

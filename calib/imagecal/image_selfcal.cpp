@@ -288,6 +288,12 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
   int detected = 0;
   ParallelFor(n, detect_threads, [&](int i) {
     if (cancelled()) return;
+    if (frames[i].features) {
+      features[i] = *frames[i].features;
+      std::lock_guard lock(progress_mutex);
+      progress("features", ++detected, n);
+      return;
+    }
     cv::Mat grey = frames[i].grey;
     if (grey.type() == CV_8UC3) cv::cvtColor(frames[i].grey, grey, cv::COLOR_BGR2GRAY);
     Result<vision::Features> f = MakeError(Errc::kSolverFailure, "feature detection did not run");

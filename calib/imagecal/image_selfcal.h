@@ -14,6 +14,7 @@
 
 #include <atomic>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -37,6 +38,10 @@ struct ImageFrame {
   std::optional<double> pan_deg;   // hardware-reported, rotation.h convention
   std::optional<double> tilt_deg;
   int zoom_group = 0;  // frames at the same zoom setting share a group (0 .. groups-1)
+  // The frame's features when they were already detected on `grey` with the options' `features`
+  // (a daemon detects each frame while its head moves on to the next pose): used as they are.
+  // Detection is deterministic, so the result is the one detecting them here would give.
+  std::shared_ptr<const vision::Features> features;
 };
 
 // The solver options the image path starts from (see ImageSelfCalOptions::solve).

@@ -4,10 +4,15 @@
 #include <map>
 
 #include "calib/imagecal/image_selfcal.h"
+#include "daemon/core/log.h"
 #include "daemon/ptzcald/errors.h"
+#include "daemon/ptzcald/vision_features.h"
 #include "drivers/common/image_cv.h"
 
 namespace ptzcal::daemon {
+namespace {
+PTZCAL_LOG_CATEGORY(kLog, "FrameSolver");
+}  // namespace
 
 calib::ImageSelfCalOptions FrameSolverOptions(const ZoomSolveInput& input, const RecalibrationSection& plan) {
   calib::ImageSelfCalOptions o;
@@ -29,11 +34,19 @@ std::vector<calib::ImageFrame> FrameSolverFrames(const ZoomSolveInput& input) {
   std::vector<calib::ImageFrame> frames;
   for (size_t i = 0; i < input.frames.size(); ++i) {
     const CalibrationFrame& f = input.frames[i];
-    if (input.head)  // true = scale x reported + offset (docs/bundle.md)
-      frames.push_back({"pose" + std::to_string(i), drivers::AsMat(f.grey), input.head->pan_scale * f.pan_deg,
-                        input.head->tilt_scale * f.tilt_deg + input.head->tilt_offset_deg, 0});
-    else
-      frames.push_back({"pose" + std::to_string(i), drivers::AsMat(f.grey), f.pan_deg, f.tilt_deg, 0});
+    calib::ImageFrame frame;
+    frame.id = "pose" + std::to_string(i);
+    frame.grey = drivers::AsMat(f.grey);
+    if (input.head) {  // true = scale x reported + offset (docs/bundle.md)
+      frame.pan_deg = input.head->pan_scale * f.pan_deg;
+      frame.tilt_deg = input.head->tilt_scale * f.tilt_deg + input.head->tilt_offset_deg;
+    } else {
+      frame.pan_deg = f.pan_deg;
+      frame.tilt_deg = f.tilt_deg;
+    }
+    if (f.features)  // the handle's own features, kept alive by it
+      frame.features = std::shared_ptr<const calib::vision::Features>(f.features, &f.features->features);
+    frames.push_back(std::move(frame));
   }
   return frames;
 }
@@ -76,6 +89,9 @@ SolveFn MakeFrameSolver() {
     o.progress = progress;
     auto r = calib::SelfCalibrateFromImages(frames, o);
     if (!r) return std::unexpected(FromCalib(r.error()));
+    const calib::ImageSelfCalTiming& t = r->timing;
+    PTZCAL_LOG(kLog, kInfo) << "zoom " << input.zoom << ": " << frames.size() << " frames, wall s: features " << t.detect_s
+                            << ", matching " << t.match_s << ", homographies " << t.homography_s << ", solve " << t.solve_s;
     return ZoomCalibrationFromResult(input, *r);
   };
 }

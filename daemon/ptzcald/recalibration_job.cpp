@@ -4,7 +4,10 @@
 #include <chrono>
 #include <cmath>
 
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
+#include <mutex>
 #include <thread>
 
 #include "calib/core/rotation.h"
@@ -20,6 +23,68 @@ PTZCAL_LOG_CATEGORY(kLog, "Recalibration");
 
 constexpr int kDeviceCallTimeoutMs = 5000;  // a single driver interaction, bounded by the driver too
 constexpr int kFirstGrabExtraMs = 30000;    // a frame source loading its module on the first grab
+// A frame counts only if it was taken once the position had settled (its timestamp at or after
+// that moment; the settle rule already asks settle_interval_ms of stillness before it, which
+// covers the exposure and a source's delivery delay up to that long). Older frames, still queued
+// from while the head moved (a V4L2 queue holds several), are dropped, up to this many grabs.
+constexpr int kMaxGrabsForAFreshFrame = 6;
+
+int64_t MonotonicNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// One thread that runs the job's image work (a frame's features) in submission order while the
+// job thread goes on driving the head, so that detection overlaps the next move. Work not begun
+// when it is destroyed is dropped (its future reports a broken promise); the running one finishes.
+class BackgroundWork {
+ public:
+  BackgroundWork() : thread_([this] { Run(); }) {}
+  ~BackgroundWork() {
+    {
+      std::lock_guard lock(mutex_);
+      stopping_ = true;
+      tasks_.clear();
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  BackgroundWork(const BackgroundWork&) = delete;
+  BackgroundWork& operator=(const BackgroundWork&) = delete;
+
+  template <typename F>
+  auto Submit(F fn) -> std::future<decltype(fn())> {
+    auto task = std::make_shared<std::packaged_task<decltype(fn())()>>(std::move(fn));
+    auto future = task->get_future();
+    {
+      std::lock_guard lock(mutex_);
+      tasks_.push_back([task] { (*task)(); });
+    }
+    cv_.notify_one();
+    return future;
+  }
+
+ private:
+  void Run() {
+    for (;;) {
+      std::function<void()> task;
+      {
+        std::unique_lock lock(mutex_);
+        cv_.wait(lock, [&] { return stopping_ || !tasks_.empty(); });
+        if (tasks_.empty()) return;
+        task = std::move(tasks_.front());
+        tasks_.pop_front();
+      }
+      task();
+    }
+  }
+
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<std::function<void()>> tasks_;
+  bool stopping_ = false;
+  std::thread thread_;  // last: starts once the rest is built
+};
 
 template <typename T>
 Result<T> Await(std::future<T> f, int timeout_ms) {
@@ -114,10 +179,17 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
   using SteadyClock = std::chrono::steady_clock;
   const auto job_start = SteadyClock::now();
   double motion_s = 0, settle_s = 0, grab_s = 0, measure_s = 0, solve_s = 0;
+  // Work on the background thread, overlapped with the motion: the ring frames' features
+  // (features_background_s; features_wait_s the job then waited for the last of them) and the
+  // solves (in solve_s; solve_wait_s is what the job waited for them after its overlapped moves,
+  // plus the head estimate, which nothing overlaps).
+  double features_background_s = 0, features_wait_s = 0, solve_wait_s = 0;
   auto since = [](SteadyClock::time_point t0) { return std::chrono::duration<double>(SteadyClock::now() - t0).count(); };
   auto record_timing = [&] {
     out.timing = {{"wall_s", since(job_start)}, {"motion_s", motion_s}, {"settle_s", settle_s},
-                  {"grab_s", grab_s},           {"measure_s", measure_s}, {"solve_s", solve_s}};
+                  {"grab_s", grab_s},           {"measure_s", measure_s}, {"solve_s", solve_s},
+                  {"features_background_s", features_background_s}, {"features_wait_s", features_wait_s},
+                  {"solve_wait_s", solve_wait_s}};
   };
   const Config& cfg = request.config;
   auto progress = [&](const std::string& stage, int step, int total, nlohmann::json extra = nlohmann::json::object()) {
@@ -138,6 +210,8 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
   auto loaded_vision = Vision();
   if (!loaded_vision) return fail(Error{Errc::kInternal, loaded_vision.error()});
   VisionModule& vision = **loaded_vision;
+  // Declared after everything its tasks use, so that it is joined first however the job ends.
+  BackgroundWork background;
 
   // Where the head is now: it goes back there however the job ends.
   auto start = Await(worker.Call([](Devices& d) { return d.ptz->Position(); }), kDeviceCallTimeoutMs);
@@ -155,6 +229,9 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     plan.prior_sigma_deg = step > 0 ? step : 0.5;
   }
   const ApproachOptions approach = ApproachOptionsFrom(plan, cfg.limits);
+  // When the last move was found settled (CLOCK_MONOTONIC, as frame timestamps): frames older
+  // than that were taken while the head could still move.
+  int64_t settled_at_ns = 0;
 
   auto position = [&]() -> Result<drivers::PtzPosition> {
     auto p = Await(worker.Call([](Devices& d) { return d.ptz->Position(); }), kDeviceCallTimeoutMs);
@@ -211,7 +288,10 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       settle.Update(*p, static_cast<int64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
                                                  std::chrono::steady_clock::now().time_since_epoch())
                                                  .count()));
-      if (settle.Settled()) return *p;
+      if (settle.Settled()) {
+        settled_at_ns = MonotonicNowNs();
+        return *p;
+      }
       if (std::chrono::steady_clock::now() > deadline)
         return MakeError(Errc::kDevice, "the reported position did not hold still for " +
                                             std::to_string(plan.settle_interval_ms) + " ms within " +
@@ -248,13 +328,19 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       ~AddOnExit() { *sum += std::chrono::duration<double>(SteadyClock::now() - t0).count(); }
     } add{&grab_s, t0};
     const int timeout = cfg.frames.grab_timeout_ms;
-    auto f = Await(worker.Call([timeout](Devices& d) -> drivers::Result<drivers::Frame> {
+    const int64_t not_before_ns = settled_at_ns;
+    auto f = Await(worker.Call([timeout, not_before_ns](Devices& d) -> drivers::Result<drivers::Frame> {
                      if (!d.frames) return drivers::MakeError(drivers::Errc::kNotOpen, "no frame source");
-                     // The first frame after a move may have been exposed while moving: drop one.
-                     if (auto first = d.frames->Grab(timeout); !first) return first;
-                     return d.frames->Grab(timeout);
+                     for (int k = 0; k < kMaxGrabsForAFreshFrame; ++k) {
+                       auto frame = d.frames->Grab(timeout);
+                       if (!frame || frame->timestamp_ns >= not_before_ns) return frame;
+                     }
+                     return drivers::MakeError(drivers::Errc::kTimeout,
+                                               std::to_string(kMaxGrabsForAFreshFrame) +
+                                                   " frames in a row were taken before the head had settled "
+                                                   "(their timestamps precede it)");
                    }),
-                   timeout * 2 + kDeviceCallTimeoutMs + (first_grab ? kFirstGrabExtraMs : 0));
+                   timeout * kMaxGrabsForAFreshFrame + kDeviceCallTimeoutMs + (first_grab ? kFirstGrabExtraMs : 0));
     first_grab = false;
     if (!f) return std::unexpected(f.error());
     if (!*f) return std::unexpected(Prefixed("grab: ", f->error()));
@@ -302,6 +388,8 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     double zoom = 0.0;
   };
   std::optional<Chain> chain;
+  // The next setting's first zoom step, moved to and grabbed while the last setting was solving.
+  std::optional<Result<SettledView>> prefetched_step;
   std::optional<calib::HeadGeometry> job_head;
   std::vector<JobSetting> job_settings;  // for the joint estimate of the head
 
@@ -357,7 +445,13 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         if (cancel) return abort(kCancelledError);
         drivers::AbsoluteMove zm;
         zm.zoom = target;
-        auto view = view_at(zm);
+        Result<SettledView> view = MakeError(Errc::kInternal, "no view");
+        if (prefetched_step && steps == 0) {  // its target is this setting's zoom, as here
+          view = std::move(*prefetched_step);
+          prefetched_step.reset();
+        } else {
+          view = view_at(zm);
+        }
         if (!view) return abort(Prefixed(where + ": ", view.error()));
         const calib::ImageSize size{view->frame.grey.width, view->frame.grey.height};
         const auto t_measure = SteadyClock::now();
@@ -497,11 +591,27 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                                          " px) disagree by more than 25%"});
 
     // 3. The ring, planned from the focal just measured.
+    // Each frame's features are detected on the background thread while the head moves on to
+    // the next pose; the solve takes them as they are.
     const auto poses = PlanPoses(home.pan_deg, home.tilt_deg, focal, input.image_size, plan, cfg.limits);
     const int total = static_cast<int>(poses.size());
+    std::vector<std::future<std::pair<Result<FeaturesHandle>, double>>> ring_features;
+    // The ring starts where the reference frame was taken (unless the limits shifted it): that
+    // frame, grabbed there settled, is the ring's first, and the head goes straight on.
+    const double same_pose_deg = 0.5 * std::max({caps.pan_step_deg, caps.tilt_step_deg, 1e-6});
+    const bool reuse_reference = std::abs(poses[0].pan_deg - ref_pose.pan_deg) <= same_pose_deg &&
+                                 std::abs(poses[0].tilt_deg - ref_pose.tilt_deg) <= same_pose_deg;
     for (int i = 0; i < total; ++i) {
       if (cancel) return abort(kCancelledError);
       progress("capture", i + 1, total, tag);
+      if (i == 0 && reuse_reference) {
+        input.frames.push_back({ref_frame.grey, ref_pose.pan_deg, ref_pose.tilt_deg, ref_pose.zoom, ref_pose.zoom_raw,
+                                ref_features});
+        std::promise<std::pair<Result<FeaturesHandle>, double>> ready;
+        ready.set_value({Result<FeaturesHandle>(ref_features), 0.0});
+        ring_features.push_back(ready.get_future());
+        continue;
+      }
       drivers::AbsoluteMove m;
       m.pan_deg = poses[i].pan_deg;
       m.tilt_deg = poses[i].tilt_deg;
@@ -509,15 +619,60 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       if (!at) return abort(Prefixed(where + ": ", at.error()));
       auto frame = grab();
       if (!frame) return abort(Prefixed(where + ": ", frame.error()));
-      input.frames.push_back({frame->grey, at->pan_deg, at->tilt_deg, at->zoom, at->zoom_raw});
+      input.frames.push_back({frame->grey, at->pan_deg, at->tilt_deg, at->zoom, at->zoom_raw, nullptr});
+      ring_features.push_back(background.Submit([&vision, grey = frame->grey] {
+        const auto t0 = SteadyClock::now();
+        auto f = vision.BootstrapFeatures(grey);
+        return std::pair<Result<FeaturesHandle>, double>(
+            f ? Result<FeaturesHandle>(std::move(*f)) : std::unexpected(Prefixed("features: ", FromCalib(f.error()))),
+            std::chrono::duration<double>(SteadyClock::now() - t0).count());
+      }));
+    }
+    {
+      const auto t_wait = SteadyClock::now();
+      for (int i = 0; i < total; ++i) {
+        auto [f, seconds] = ring_features[i].get();
+        features_background_s += seconds;
+        if (!f) return abort(Prefixed(where + ": frame " + std::to_string(i) + ": ", f.error()));
+        input.frames[i].features = std::move(*f);
+      }
+      features_wait_s += since(t_wait);
     }
     input.tracks_out = std::make_shared<std::vector<calib::BundleObservation>>();
-    const auto t_solve = SteadyClock::now();
-    auto solved = solve(input, plan, cancel, [&](const std::string& stage, int step, int total_steps) {
-      progress(stage, step, total_steps, tag);
+    // The solve runs on the background thread while the head makes the moves that do not depend
+    // on its result: back to the ring's first pose and the next setting's first zoom step (moved
+    // to, grabbed, its features), or, after the last setting, the return home.
+    auto solving = background.Submit([&, log_job = request.id] {
+      ScopedLogContext log_context(log_job, "");
+      const auto t0 = SteadyClock::now();
+      auto r = solve(input, plan, cancel, [&](const std::string& stage, int step, int total_steps) {
+        progress(stage, step, total_steps, tag);
+      });
+      return std::pair<Result<ZoomCalibration>, double>(std::move(r), since(t0));
     });
-    solve_s += since(t_solve);
+    Result<drivers::PtzPosition> chain_pose = MakeError(Errc::kInternal, "no chain pose");
+    if (zi + 1 < nz) {
+      // Back to the ring's first pose (approached from below, so that the head points where it did
+      // when that frame was grabbed), from where the next setting zooms.
+      drivers::AbsoluteMove back;
+      back.pan_deg = poses.front().pan_deg;
+      back.tilt_deg = poses.front().tilt_deg;
+      chain_pose = move_and_settle(back);
+      if (chain_pose && caps.has_zoom) {
+        drivers::AbsoluteMove zm;
+        zm.zoom = zooms[zi + 1];
+        prefetched_step = view_at(zm);
+      }
+    } else {
+      return_home();
+    }
+    const auto t_join = SteadyClock::now();
+    auto [solved, solve_seconds] = solving.get();
+    solve_wait_s += since(t_join);
+    solve_s += solve_seconds;
+    if (zi + 1 == nz) progress("return", 1, 1);  // after the solve's own progress, as documented
     if (!solved) return abort(Prefixed(where + ": ", solved.error()));
+    if (zi + 1 < nz && !chain_pose) return abort(Prefixed(where + ": ", chain_pose.error()));
     // Validation before anything is committed.
     ZoomCalibration z = *solved;
     z.zoom = zoom;
@@ -552,21 +707,12 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       job_head->tilt_scale = z.tilt_scale;
     }
 
-    // 4. The next setting zooms from here: back to the ring's first pose (approached from below,
-    // so the head points where it did when that frame was grabbed).
+    // 4. The next setting zooms from the ring's first pose, where the head went during the solve.
     if (zi + 1 < nz) {
-      auto feats = features_of(input.frames.front().grey);
-      if (!feats) return abort(Prefixed(where + ": ", feats.error()));
-      drivers::AbsoluteMove m;
-      m.pan_deg = poses.front().pan_deg;
-      m.tilt_deg = poses.front().tilt_deg;
-      auto at = move_and_settle(m);
-      if (!at) return abort(Prefixed(where + ": ", at.error()));
-      chain = Chain{std::move(*feats), *at, z.intrinsics, z.distortion, Eigen::Vector2d(z.stddev.cx, z.stddev.cy), zoom};
+      FeaturesHandle feats = input.frames.front().features;
+      chain = Chain{std::move(feats), *chain_pose, z.intrinsics, z.distortion, Eigen::Vector2d(z.stddev.cx, z.stddev.cy), zoom};
     }
   }
-  progress("return", 1, 1);
-  return_home();
   if (cancel) return fail(kCancelledError);
 
   // The head's own geometry, jointly over every setting of the job (docs/head.md); the settings'
@@ -584,6 +730,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     const auto t_head = SteadyClock::now();
     auto head = vision.EstimateJobHead(job_settings, out.image_size, plan, pan_sigma, tilt_sigma);
     solve_s += since(t_head);
+    solve_wait_s += since(t_head);
     if (cancel) return fail(kCancelledError);
     if (head) {
       out.head = head->head;

@@ -37,6 +37,9 @@ struct CalibrationFrame {
   double tilt_deg = 0.0;
   double zoom = 0.0;
   double zoom_raw = 0.0;
+  // Its features, when the job detected them already (while the head moved on); null: the solve
+  // detects them. Either way the same (vision.h BootstrapFeatures uses the solve's options).
+  FeaturesHandle features;
 };
 
 struct ZoomSolveInput {

@@ -5,14 +5,11 @@
 #include "daemon/ptzcald/frame_solver.h"
 #include "daemon/ptzcald/job_head.h"
 #include "daemon/ptzcald/vision.h"
+#include "daemon/ptzcald/vision_features.h"
 #include "daemon/ptzcald/zoom_bootstrap.h"
 #include "drivers/common/image_cv.h"
 
 namespace ptzcal::daemon {
-
-struct VisionFeatures {
-  calib::vision::Features features;
-};
 
 namespace {
 

@@ -8,6 +8,7 @@
 
 #include "calib/core/distortion_inverse.h"
 #include "calib/core/rotation.h"
+#include "calib/imagecal/image_selfcal.h"
 #include "calib/pantilt/pan_tilt_closed_form.h"
 #include "calib/vision/robust_homography.h"
 
@@ -47,10 +48,9 @@ Registered Register(const v::Features& from, const v::Features& to, calib::Image
 }  // namespace
 
 calib::Result<v::Features> BootstrapFeatures(const cv::Mat& grey) {
-  v::FeatureOptions fo;
-  fo.detector = v::DetectorType::kSift;
-  fo.max_features = 2000;
-  return v::DetectFeatures(grey, fo);
+  // The solve's own options: a ring frame's features, detected here while the head moves on, are
+  // then exactly those the solve would detect.
+  return v::DetectFeatures(grey, calib::ImageSelfCalOptions{}.features);
 }
 
 ProbeMeasurement MeasureProbe(const v::Features& from, const v::Features& to, calib::ImageSize size,

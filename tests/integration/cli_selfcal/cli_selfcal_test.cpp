@@ -21,6 +21,8 @@
 
 #include "calib/imagecal/synthetic_sets.h"
 #include "daemon/ptzcald/frame_solver.h"
+#include "daemon/ptzcald/vision_features.h"
+#include "daemon/ptzcald/zoom_bootstrap.h"
 #include "drivers/common/image_cv.h"
 
 namespace {
@@ -328,6 +330,21 @@ TEST_F(CliSelfcalTest, ImagePathAndDaemonFrameSolverGiveTheSameCalibration) {
   EXPECT_EQ(static_cast<int>(res.at("frames").size()), z->frames);
   // And right: the hidden camera within a few of the reported deviations.
   EXPECT_NEAR(z->intrinsics.fx, 700.0, std::max(1.0, 4 * z->stddev.fx));
+
+  // The recalibration job hands the solver features it detected while the head moved on
+  // (BootstrapFeatures): the same calibration.
+  for (daemon::CalibrationFrame& f : input.frames) {
+    auto feats = daemon::BootstrapFeatures(drivers::AsMat(f.grey));
+    ASSERT_TRUE(feats.has_value());
+    f.features = std::make_shared<const daemon::VisionFeatures>(daemon::VisionFeatures{std::move(*feats)});
+  }
+  auto zf = daemon::MakeFrameSolver()(input, plan, cancel, nullptr);
+  ASSERT_TRUE(zf.has_value()) << zf.error().message;
+  EXPECT_PRED2(same, zf->intrinsics.fx, z->intrinsics.fx);
+  EXPECT_PRED2(same, zf->intrinsics.cx, z->intrinsics.cx);
+  EXPECT_PRED2(same, zf->intrinsics.cy, z->intrinsics.cy);
+  EXPECT_PRED2(same, zf->distortion.coeffs[0], z->distortion.coeffs[0]);
+  EXPECT_PRED2(same, zf->stddev.fx, z->stddev.fx);
 }
 
 // A solver stopped by its iteration limit is "not-converged", exit 1, the solver's message on

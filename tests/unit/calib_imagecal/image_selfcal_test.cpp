@@ -2,7 +2,9 @@
 // frames.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
 #include <cstdio>
 
 #include "calib/imagecal/image_selfcal.h"
@@ -42,6 +44,55 @@ TEST(ImageSelfCal, ZoomSequenceGivesEachFocalLengthWithinOnePercent) {
   }
 }
 
+// Features detected beforehand (as the daemon does while its head moves on) give exactly the
+// result of detecting them in the solve; features of another image would not, so they are used.
+TEST(ImageSelfCal, FeaturesDetectedBeforehandGiveTheSameResult) {
+  SyntheticSetOptions so;
+  so.image_size = {480, 360};
+  so.noise_sigma = 1.0;
+  so.seed = 37;
+  SyntheticZoomSetting s;
+  s.intrinsics = Intrinsics::SquarePixels(620.0, 243.0, 178.0);
+  s.distortion = Distortion::Identity(DistortionModel::kPoly);
+  s.distortion.coeffs[0] = -0.08;
+  s.offsets_fov = {{0.0, 0.0}, {0.35, 0.0}, {-0.35, 0.0}, {0.0, 0.35}, {0.0, -0.35}};
+  so.settings = {s};
+  auto set = RenderSyntheticSet(so);
+  ASSERT_TRUE(set.has_value()) << set.error().message;
+  const ImageSelfCalOptions options;
+  auto detected_here = SelfCalibrateFromImages(set->frames, options);
+  ASSERT_TRUE(detected_here.has_value()) << detected_here.error().message;
+  ASSERT_TRUE(detected_here->result.ok) << detected_here->result.error;
+
+  std::vector<ImageFrame> given = set->frames;
+  for (ImageFrame& f : given) {
+    auto feats = vision::DetectFeatures(f.grey, options.features);
+    ASSERT_TRUE(feats.has_value());
+    f.features = std::make_shared<const vision::Features>(std::move(*feats));
+  }
+  auto r = SelfCalibrateFromImages(given, options);
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  ASSERT_TRUE(r->result.ok) << r->result.error;
+  ASSERT_EQ(r->result.frames.size(), detected_here->result.frames.size());
+  // Equal up to the bundle's summation order across threads.
+  const auto same = [](double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); };
+  for (size_t k = 0; k < r->result.frames.size(); ++k) {
+    EXPECT_PRED2(same, r->result.frames[k].intrinsics.fx, detected_here->result.frames[k].intrinsics.fx) << k;
+    EXPECT_PRED2(same, r->result.frames[k].intrinsics.cx, detected_here->result.frames[k].intrinsics.cx) << k;
+    EXPECT_PRED2(same, r->result.frames[k].intrinsics.cy, detected_here->result.frames[k].intrinsics.cy) << k;
+  }
+  EXPECT_LT(std::abs(r->result.frames[0].intrinsics.fx / 620.0 - 1.0), 0.01);
+
+  // The features are taken as given: those of the second frame handed to the first give another
+  // (here a failed or different) solve, so the given ones are not silently re-detected.
+  std::vector<ImageFrame> swapped = given;
+  swapped[0].features = given[1].features;
+  auto w = SelfCalibrateFromImages(swapped, options);
+  const bool unchanged = w.has_value() && w->result.ok &&
+                         same(w->result.frames[0].intrinsics.fx, detected_here->result.frames[0].intrinsics.fx);
+  EXPECT_FALSE(unchanged);
+}
+
 TEST(ImageSelfCal, NearPureZoomGivesTheRatioAndSaysTheFocalIsPoorlyDetermined) {
   SyntheticSetOptions so;
   so.noise_sigma = 2.0;
@@ -78,8 +129,8 @@ TEST(ImageSelfCal, NearPureZoomGivesTheRatioAndSaysTheFocalIsPoorlyDetermined) {
 
 TEST(ImageSelfCal, TexturelessFramesGiveAClearErrorPerPair) {
   std::vector<ImageFrame> frames(2);
-  frames[0] = {"grey0.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), {}, {}, 0};
-  frames[1] = {"grey1.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), {}, {}, 0};
+  frames[0] = {"grey0.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), {}, {}, 0, nullptr};
+  frames[1] = {"grey1.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), {}, {}, 0, nullptr};
   auto r = SelfCalibrateFromImages(frames, ImageSelfCalOptions{});
   ASSERT_FALSE(r.has_value());
   EXPECT_EQ(r.error().code, Errc::kDegenerateMotion);
