@@ -7,6 +7,12 @@
 ptzcal_add_library(ptzcal_calib_render
   SRCS undistort.cpp frame_renderer.cpp procedural_sky.cpp
   DEPS ptzcal_calib_core opencv_core opencv_imgproc opencv_imgcodecs)
+# The renderer's per-sample loops take square roots of sums of squares, never read errno and never
+# unmask floating-point exceptions: without errno to set, sqrt is one instruction, and without
+# traps both sides of a select may be computed, so the loops over a row of rays vectorise. Neither
+# option changes a result (unlike -ffast-math, nothing is reassociated or approximated).
+set_source_files_properties(frame_renderer.cpp procedural_sky.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 set(PTZCAL_VISION_SRCS
   features.cpp
   homography_fit.cpp

@@ -12,6 +12,7 @@
 #include <optional>
 #include <string>
 
+#include "calib/vision/render_math.h"
 #include "calib/vision/undistort.h"
 
 namespace ptzcal::calib::vision {
@@ -50,8 +51,10 @@ FrameRenderer::Pyramid BuildPyramid(const cv::Mat& texture_8u, bool wrap_x) {
 // Bilinear sample of one level at (x, y), given in level-0 corner coordinates.
 float SampleLevel(const FrameRenderer::Pyramid& p, int l, double x, double y) {
   const cv::Mat& m = p.levels[static_cast<size_t>(l)];
-  const double sx = static_cast<double>(m.cols) / p.levels[0].cols;
-  const double sy = static_cast<double>(m.rows) / p.levels[0].rows;
+  const cv::Mat& m0 = p.levels[0];
+  // Level l is exactly 2^-l of level 0 unless an odd size was rounded up on the way.
+  const double sx = m.cols << l == m0.cols ? render_math::Exp2Int(-l) : static_cast<double>(m.cols) / m0.cols;
+  const double sy = m.rows << l == m0.rows ? render_math::Exp2Int(-l) : static_cast<double>(m.rows) / m0.rows;
   const double xs = x * sx - 0.5;
   const double ys = y * sy - 0.5;
   const double fx0 = std::floor(xs);
@@ -80,7 +83,7 @@ float SampleLevel(const FrameRenderer::Pyramid& p, int l, double x, double y) {
 float SampleFootprint(const FrameRenderer::Pyramid& p, double x, double y, double footprint) {
   if (!(footprint > 1.0)) return SampleLevel(p, 0, x, y);
   const int last = static_cast<int>(p.levels.size()) - 1;
-  const double lod = std::min(std::log2(footprint), static_cast<double>(last));
+  const double lod = std::min(render_math::Log2(footprint), static_cast<double>(last));
   const int l0 = static_cast<int>(std::floor(lod));
   const double t = lod - l0;
   const float a = SampleLevel(p, l0, x, y);
@@ -89,11 +92,19 @@ float SampleFootprint(const FrameRenderer::Pyramid& p, double x, double y, doubl
   return static_cast<float>((1.0 - t) * a + t * b);
 }
 
-void PanoramaCoords(const Eigen::Vector3d& d, double width, double height, double* x, double* y) {
-  const double lon = std::atan2(d.x(), d.z());
-  const double lat = std::asin(std::clamp(d.y() / d.norm(), -1.0, 1.0));
-  *x = (lon + kPi) / (2.0 * kPi) * width;
-  *y = (lat + 0.5 * kPi) / kPi * height;
+// Panorama coordinates of n rays (need not be unit). Latitude asin(y / |d|) as
+// atan2(y, |(x, z)|): the same angle, and better conditioned near the poles. A loop of its own,
+// free of branches, so that it vectorises.
+void PanoramaCoords(size_t n, const Eigen::Vector3d* d, double width, double height, double* x, double* y) {
+  const double x_scale = width / (2.0 * kPi);
+  const double y_scale = height / kPi;
+  for (size_t i = 0; i < n; ++i) {
+    const double dx = d[i].x(), dy = d[i].y(), dz = d[i].z();
+    const double lon = render_math::Atan2(dx, dz);
+    const double lat = render_math::Atan2(dy, std::sqrt(dx * dx + dz * dz));
+    x[i] = (lon + kPi) * x_scale;
+    y[i] = (lat + 0.5 * kPi) * y_scale;
+  }
 }
 
 // Where a ray from `origin` meets the plane, in texture coordinates; nullopt when it never does
@@ -137,7 +148,9 @@ double Footprint(double x, double y, double xr, double yr, double xd, double yd,
     if (dxd > 0.5 * wrap_w) dxd -= wrap_w;
     if (dxd < -0.5 * wrap_w) dxd += wrap_w;
   }
-  return std::max(std::hypot(dxr, yr - y), std::hypot(dxd, yd - y));
+  // Neither neighbour is far enough to need hypot's overflow care.
+  const double dyr = yr - y, dyd = yd - y;
+  return std::sqrt(std::max(dxr * dxr + dyr * dyr, dxd * dxd + dyd * dyd));
 }
 
 Result<cv::Mat> ToGrey8(const cv::Mat& in, const std::string& what) {
@@ -155,13 +168,13 @@ bool IsOrthonormal(const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
          std::abs(u.dot(v)) < 1e-9;
 }
 
-// The procedural sky at one sample point. Its texels are made on demand, so the level is chosen
+// The footprint at which the procedural sky is read for one sample point. Its texels are made on demand, so the level is chosen
 // from the pixel's footprint rather than the sample's, with texels of 0.7 to 1.4 pixels on the finer
 // of the two levels blended: about one texel per pixel, not four per pixel as for supersample 2,
 // keeps a new view cheap (a mock frame is rendered while the daemon waits for it), while the
 // s x s samples of a pixel still spread over it.
-float SampleSky(ProceduralSky::Sampler& sampler, double x, double y, double sample_footprint, int supersample) {
-  return sampler.Sample(x, y, sample_footprint * supersample * std::numbers::sqrt2);
+double SkyFootprint(double sample_footprint, int supersample) {
+  return sample_footprint * supersample * std::numbers::sqrt2;
 }
 
 }  // namespace
@@ -400,10 +413,13 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
   auto compute_row = [&](int j, std::vector<Eigen::Vector3d>* rays) -> Result<void> {
     rays->resize(static_cast<size_t>(sw) + 1);
     const double v = (j + 0.5) / s;
+    const double yd = (v - k.cy) / k.fy;
+    const double x_offset = k.cx + k.skew * yd;
+    const double inv_fx = 1.0 / k.fx;
+    const double inv_s = 1.0 / s;
     for (int i = 0; i <= sw; ++i) {
-      const double u = (i + 0.5) / s;
-      const double yd = (v - k.cy) / k.fy;
-      const double xd = (u - k.cx - k.skew * yd) / k.fx;
+      const double u = (i + 0.5) * inv_s;
+      const double xd = (u - x_offset) * inv_fx;
       double x = xd;
       double y = yd;
       if (undistorter) {
@@ -412,7 +428,8 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
         x = xd * *scale;
         y = yd * *scale;
       }
-      (*rays)[static_cast<size_t>(i)] = (ref_from_cam * Eigen::Vector3d(x, y, 1.0)).normalized();
+      const Eigen::Vector3d d = ref_from_cam * Eigen::Vector3d(x, y, 1.0);
+      (*rays)[static_cast<size_t>(i)] = d * (1.0 / std::sqrt(d.squaredNorm()));
     }
     return {};
   };
@@ -425,17 +442,19 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
   if (auto ok = compute_row(0, &row_a); !ok) return std::unexpected(ok.error());
   std::vector<double> pano_x_a(static_cast<size_t>(sw) + 1), pano_y_a(pano_x_a.size());
   std::vector<double> pano_x_b(pano_x_a.size()), pano_y_b(pano_x_a.size());
-  for (int i = 0; i <= sw; ++i)
-    PanoramaCoords(row_a[static_cast<size_t>(i)], pano_w, pano_h, &pano_x_a[static_cast<size_t>(i)], &pano_y_a[static_cast<size_t>(i)]);
+  PanoramaCoords(row_a.size(), row_a.data(), pano_w, pano_h, pano_x_a.data(), pano_y_a.data());
+  std::vector<int> sky_index(sky_sampler ? static_cast<size_t>(sw) : 0);
+  std::vector<double> sky_x(sky_index.size()), sky_y(sky_index.size()), sky_fp(sky_index.size());
+  std::vector<float> sky_value(sky_index.size());
   long num_mover = 0;
   long num_plane = 0;
   long num_sky = 0;
   for (int j = 0; j < sh; ++j) {
     if (auto ok = compute_row(j + 1, &row_b); !ok) return std::unexpected(ok.error());
-    for (int i = 0; i <= sw; ++i)
-      PanoramaCoords(row_b[static_cast<size_t>(i)], pano_w, pano_h, &pano_x_b[static_cast<size_t>(i)], &pano_y_b[static_cast<size_t>(i)]);
+    PanoramaCoords(row_b.size(), row_b.data(), pano_w, pano_h, pano_x_b.data(), pano_y_b.data());
     float* out = samples.ptr<float>(j);
     uint8_t* kind_row = kind.ptr<uint8_t>(j);
+    int num_sky_row = 0;
     for (int i = 0; i < sw; ++i) {
       const size_t ii = static_cast<size_t>(i);
       const Eigen::Vector3d& d = row_a[ii];
@@ -490,9 +509,21 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
       }
       const double fp = Footprint(pano_x_a[ii], pano_y_a[ii], pano_x_a[ii + 1], pano_y_a[ii + 1],
                                   pano_x_b[ii], pano_y_b[ii], pano_w);
-      out[i] = sky_sampler ? SampleSky(*sky_sampler, pano_x_a[ii], pano_y_a[ii], fp, s)
-                           : SampleFootprint(panorama_, pano_x_a[ii], pano_y_a[ii], fp);
       kind_row[i] = 0;
+      if (sky_sampler) {
+        // Gathered and sampled with the rest of the row's panorama samples below.
+        sky_index[static_cast<size_t>(num_sky_row)] = i;
+        sky_x[static_cast<size_t>(num_sky_row)] = pano_x_a[ii];
+        sky_y[static_cast<size_t>(num_sky_row)] = pano_y_a[ii];
+        sky_fp[static_cast<size_t>(num_sky_row)] = SkyFootprint(fp, s);
+        ++num_sky_row;
+      } else {
+        out[i] = SampleFootprint(panorama_, pano_x_a[ii], pano_y_a[ii], fp);
+      }
+    }
+    if (num_sky_row > 0) {
+      sky_sampler->SampleRow(num_sky_row, sky_x.data(), sky_y.data(), sky_fp.data(), sky_value.data());
+      for (int n = 0; n < num_sky_row; ++n) out[sky_index[static_cast<size_t>(n)]] = sky_value[static_cast<size_t>(n)];
     }
     std::swap(row_a, row_b);
     std::swap(pano_x_a, pano_x_b);

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "calib/vision/render_math.h"
+
 namespace ptzcal::calib::vision {
 namespace {
 
@@ -235,19 +237,36 @@ size_t ProceduralSky::CachedBytes() const {
   return cached_bytes_;
 }
 
-float ProceduralSky::Sampler::SampleLevel(int level, double x, double y) {
+const float* ProceduralSky::Sampler::TexelsAt(int level, int tx, int ty) {
+  const uint64_t key = TileKey(level, tx, ty);
+  if (memo_key_[level] != key || !memo_tile_[level]) {
+    memo_tile_[level] = sky_.GetTile(level, tx, ty);
+    memo_key_[level] = key;
+  }
+  return memo_tile_[level]->data();
+}
+
+namespace {
+// floor for |v| < 2^31, without the libm call or the long sequence std::floor compiles to on
+// x86-64 without SSE4.1.
+inline int FloorToInt(double v) {
+  const int i = static_cast<int>(v);
+  return i - (v < static_cast<double>(i) ? 1 : 0);
+}
+}  // namespace
+
+inline float ProceduralSky::Sampler::SampleLevel(int level, double x, double y) {
   const int width = kCoarsestWidth << level;
   const int height = width >> 1;
-  const double scale = 1.0 / static_cast<double>(1 << (kNumLevels - 1 - level));
+  const double scale = render_math::Exp2Int(level - (kNumLevels - 1));
   const double xs = x * scale - 0.5;
   const double ys = y * scale - 0.5;
-  const double fx0 = std::floor(xs), fy0 = std::floor(ys);
-  const double ax = xs - fx0;
-  double ay = ys - fy0;
-  int i0 = static_cast<int>(fx0);
+  int i0 = FloorToInt(xs);
+  int j0 = FloorToInt(ys);
+  const double ax = xs - i0;
+  double ay = ys - j0;
   if (i0 < 0) i0 += width;  // x is within one texel of [0, width) here
   else if (i0 >= width) i0 -= width;
-  int j0 = static_cast<int>(fy0);
   // Beyond the first and last rows the texture is clamped (the apron holds the clamped rows).
   if (j0 < 0) {
     j0 = 0;
@@ -257,28 +276,55 @@ float ProceduralSky::Sampler::SampleLevel(int level, double x, double y) {
     ay = 0.0;
   }
   const int tx = i0 / kTileSize, ty = j0 / kTileSize;
-  const uint64_t key = TileKey(level, tx, ty);
-  if (memo_key_[level] != key || !memo_tile_[level]) {
-    memo_tile_[level] = sky_.GetTile(level, tx, ty);
-    memo_key_[level] = key;
-  }
-  const float* r0 = memo_tile_[level]->data() + ((j0 - ty * kTileSize + 1) * kStride + (i0 - tx * kTileSize + 1));
+  const float* r0 = TexelsAt(level, tx, ty) + ((j0 - ty * kTileSize + 1) * kStride + (i0 - tx * kTileSize + 1));
   const float* r1 = r0 + kStride;
   const float top = r0[0] + static_cast<float>(ax) * (r0[1] - r0[0]);
   const float bottom = r1[0] + static_cast<float>(ax) * (r1[1] - r1[0]);
   return top + static_cast<float>(ay) * (bottom - top);
 }
 
+namespace {
+constexpr int kFinest = ProceduralSky::kNumLevels - 1;
+
+// The level below the footprint (counted from the finest) and the weight of the one above.
+inline void LevelOf(double footprint, int* l0, double* t) {
+  if (!(footprint > 1.0)) {
+    *l0 = 0;
+    *t = 0.0;
+    return;
+  }
+  const double lod = std::min(render_math::Log2(footprint), static_cast<double>(kFinest));
+  *l0 = static_cast<int>(lod);  // lod > 0
+  *t = lod - *l0;
+}
+}  // namespace
+
 float ProceduralSky::Sampler::Sample(double x, double y, double footprint) {
-  constexpr int kFinest = kNumLevels - 1;
-  if (!(footprint > 1.0)) return SampleLevel(kFinest, x, y);
-  const double lod = std::min(std::log2(footprint), static_cast<double>(kFinest));
-  const int l0 = static_cast<int>(std::floor(lod));
-  const double t = lod - l0;
+  int l0;
+  double t;
+  LevelOf(footprint, &l0, &t);
   const float a = SampleLevel(kFinest - l0, x, y);
   if (l0 >= kFinest || t <= 0.0) return a;
   const float b = SampleLevel(kFinest - l0 - 1, x, y);
   return static_cast<float>((1.0 - t) * a + t * b);
+}
+
+void ProceduralSky::Sampler::SampleRow(int n, const double* x, const double* y, const double* footprint, float* out) {
+  if (n <= 0) return;
+  row_level_.resize(static_cast<size_t>(n));
+  row_weight_.resize(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) LevelOf(footprint[i], &row_level_[static_cast<size_t>(i)], &row_weight_[static_cast<size_t>(i)]);
+  for (int i = 0; i < n; ++i) {
+    const int l0 = row_level_[static_cast<size_t>(i)];
+    const double t = row_weight_[static_cast<size_t>(i)];
+    const float a = SampleLevel(kFinest - l0, x[i], y[i]);
+    if (l0 >= kFinest || t <= 0.0) {
+      out[i] = a;
+      continue;
+    }
+    const float b = SampleLevel(kFinest - l0 - 1, x[i], y[i]);
+    out[i] = static_cast<float>((1.0 - t) * a + t * b);
+  }
 }
 
 }  // namespace ptzcal::calib::vision

@@ -54,9 +54,16 @@ class ProceduralSky {
    public:
     explicit Sampler(const ProceduralSky& sky) : sky_(sky) {}
     float Sample(double x, double y, double footprint);
+    // n points at once, out[i] = Sample(x[i], y[i], footprint[i]) exactly: the mip levels of all
+    // points first, then the texel reads, so that neither loop waits on the other's latencies.
+    void SampleRow(int n, const double* x, const double* y, const double* footprint, float* out);
 
    private:
     float SampleLevel(int level, double x, double y);
+    const float* TexelsAt(int level, int tx, int ty);
+    // The finer level (counted from the finest) and the weight of the coarser one, per point.
+    std::vector<int> row_level_;
+    std::vector<double> row_weight_;
     const ProceduralSky& sky_;
     // The tile used last on each level (neighbouring samples mostly share it).
     uint64_t memo_key_[kNumLevels] = {};

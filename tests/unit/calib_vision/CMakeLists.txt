@@ -1,6 +1,6 @@
 # The image front end: renderer geometry, features, robust homographies, lines.
 ptzcal_add_test(calib_vision_renderer_test
-  SRCS renderer_test.cpp undistort_test.cpp procedural_sky_test.cpp
+  SRCS renderer_test.cpp undistort_test.cpp procedural_sky_test.cpp render_math_test.cpp
   DEPS ptzcal_calib_vision ptzcal_test_support)
 ptzcal_add_test(calib_vision_features_test
   SRCS features_test.cpp
