@@ -46,6 +46,10 @@ struct Shape {
   double ex = 0, ey = 0, ez = 0;  // box half extents
   int axis = 0;
   double c = 1, s = 0;            // box rotation about `axis`
+  // The same rotation as a matrix whose products reproduce the rotation about `axis` bit for bit
+  // (its zeros and ones add and multiply exactly), so the distance needs no branch on the axis.
+  double m[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  double bound = 0;               // radius of a ball about the centre holding the whole shape
   double contrast = 0;            // grey levels added inside
 };
 
@@ -76,7 +80,15 @@ void MakeShape(uint64_t h, Shape* cs) {
     cs->c = std::cos(a);
     cs->s = std::sin(a);
     cs->axis = static_cast<int>(Mix64(h + 8) % 3);
+    const double c = cs->c, sn = cs->s;
+    switch (cs->axis) {
+      case 0: { const double m[9] = {1, 0, 0, 0, c, -sn, 0, sn, c}; std::copy(m, m + 9, cs->m); break; }
+      case 1: { const double m[9] = {c, 0, sn, 0, 1, 0, -sn, 0, c}; std::copy(m, m + 9, cs->m); break; }
+      default: { const double m[9] = {c, -sn, 0, sn, c, 0, 0, 0, 1}; std::copy(m, m + 9, cs->m); break; }
+    }
   }
+  // The box's corners are sqrt(ex^2 + ey^2 + ez^2) from its centre.
+  cs->bound = cs->ball ? cs->r : std::sqrt(cs->ex * cs->ex + cs->ey * cs->ey + cs->ez * cs->ez);
 }
 
 void MakeCellShape(uint64_t key, int64_t ix, int64_t iy, int64_t iz, CellShape* cs) {
@@ -90,14 +102,28 @@ void MakeCellShape(uint64_t key, int64_t ix, int64_t iy, int64_t iz, CellShape* 
 double ShapeDistance(const Shape& cs, double px, double py, double pz) {
   double x = px - cs.cx, y = py - cs.cy, z = pz - cs.cz;
   if (cs.ball) return std::sqrt(x * x + y * y + z * z) - cs.r;
-  switch (cs.axis) {
-    case 0: { const double t = cs.c * y - cs.s * z; z = cs.s * y + cs.c * z; y = t; break; }
-    case 1: { const double t = cs.c * x + cs.s * z; z = -cs.s * x + cs.c * z; x = t; break; }
-    default: { const double t = cs.c * x - cs.s * y; y = cs.s * x + cs.c * y; x = t; break; }
-  }
-  const double qx = std::abs(x) - cs.ex, qy = std::abs(y) - cs.ey, qz = std::abs(z) - cs.ez;
+  const double* m = cs.m;
+  const double rx = m[0] * x + m[1] * y + m[2] * z;
+  const double ry = m[3] * x + m[4] * y + m[5] * z;
+  const double rz = m[6] * x + m[7] * y + m[8] * z;
+  const double qx = std::abs(rx) - cs.ex, qy = std::abs(ry) - cs.ey, qz = std::abs(rz) - cs.ez;
   const double ox = std::max(qx, 0.0), oy = std::max(qy, 0.0), oz = std::max(qz, 0.0);
   return std::sqrt(ox * ox + oy * oy + oz * oz) + std::min(std::max(qx, std::max(qy, qz)), 0.0);
+}
+
+// What a shape adds at p: its contrast, its edge smoothed over one texel (a box filter of the
+// texel's width, half_texel = 0.5 / texels_per_cell). Points farther from the centre than the
+// shape's bound plus half a texel get exactly nothing, which is most points: known without the
+// distance (the margin covers the distance's rounding, so the result is the same either way).
+double ShapeContribution(const Shape& cs, double px, double py, double pz, double texels_per_cell, double reach2) {
+  const double x = px - cs.cx, y = py - cs.cy, z = pz - cs.cz;
+  if (x * x + y * y + z * z > reach2) return 0.0;
+  return cs.contrast * std::clamp(0.5 - ShapeDistance(cs, px, py, pz) * texels_per_cell, 0.0, 1.0);
+}
+
+inline int64_t FloorToInt64(double v) {
+  const auto i = static_cast<int64_t>(v);
+  return i - (v < static_cast<double>(i) ? 1 : 0);
 }
 
 }  // namespace
@@ -125,82 +151,106 @@ ProceduralSky::ProceduralSky(uint64_t seed, size_t cache_bytes) : seed_(seed), c
   }
 }
 
-// Evaluates the content texel after texel, remembering each octave's last cell: neighbouring
-// texels mostly share the cells of all but the finest octaves.
+// Evaluates the content texel after texel at one texel size, remembering the cells each octave
+// used last (64, direct-mapped on the cell index): neighbouring texels mostly share the cells of
+// all but the finest octaves, and the next row of a tile revisits the cells of the row before.
 class ProceduralSky::Evaluator {
  public:
-  explicit Evaluator(const ProceduralSky& sky) : sky_(sky) {}
-
-  float operator()(double dx, double dy, double dz, double texel_rad) {
-    double v = 128.0;
+  Evaluator(const ProceduralSky& sky, double texel_rad) : sky_(sky) {
     for (size_t k = 0; k < sky_.octaves_.size(); ++k) {
       const Octave& o = sky_.octaves_[k];
       const double texels_per_cell = 1.0 / (o.inv_cell * texel_rad);
       if (texels_per_cell <= kNoTexelsPerCell) break;  // this and every finer octave average out
-      const double weight =
-          std::min(1.0, (texels_per_cell - kNoTexelsPerCell) / (kFullTexelsPerCell - kNoTexelsPerCell));
+      Level& l = levels_[num_levels_++];
+      l.texels_per_cell = texels_per_cell;
+      l.weight = std::min(1.0, (texels_per_cell - kNoTexelsPerCell) / (kFullTexelsPerCell - kNoTexelsPerCell));
+      l.half_texel = 0.5 / texels_per_cell;
+    }
+  }
+
+  float operator()(double dx, double dy, double dz) {
+    double v = 128.0;
+    for (int k = 0; k < num_levels_; ++k) {
+      const Octave& o = sky_.octaves_[static_cast<size_t>(k)];
+      const Level& l = levels_[k];
       const double* r = o.rot;
       const double px = (r[0] * dx + r[1] * dy + r[2] * dz) * o.inv_cell + o.shift[0];
       const double py = (r[3] * dx + r[4] * dy + r[5] * dz) * o.inv_cell + o.shift[1];
       const double pz = (r[6] * dx + r[7] * dy + r[8] * dz) * o.inv_cell + o.shift[2];
-      const double fx = std::floor(px), fy = std::floor(py), fz = std::floor(pz);
-      const auto ix = static_cast<int64_t>(fx), iy = static_cast<int64_t>(fy), iz = static_cast<int64_t>(fz);
-      Memo& m = memo_[k];
-      if (!m.valid || m.ix != ix || m.iy != iy || m.iz != iz) {
-        MakeCellShape(o.key, ix, iy, iz, &m.shape);
-        m.valid = true;
-        m.ix = ix;
-        m.iy = iy;
-        m.iz = iz;
-      }
-      const CellShape& cs = m.shape;
-      const double ux = px - fx, uy = py - fy, uz = pz - fz;
-      // The shape, its edge smoothed over one texel (a box filter of the texel's width).
+      const int64_t ix = FloorToInt64(px), iy = FloorToInt64(py), iz = FloorToInt64(pz);
+      const CellShape& cs = Cell(k, o.key, ix, iy, iz);
+      const double ux = px - static_cast<double>(ix), uy = py - static_cast<double>(iy), uz = pz - static_cast<double>(iz);
       double shapes = 0.0;
-      for (const Shape& sh : cs.shape)
-        shapes += sh.contrast * std::clamp(0.5 - ShapeDistance(sh, ux, uy, uz) * texels_per_cell, 0.0, 1.0);
+      for (const Shape& sh : cs.shape) {
+        const double reach = sh.bound + l.half_texel;
+        shapes += ShapeContribution(sh, ux, uy, uz, l.texels_per_cell, reach * reach * (1.0 + 1e-9));
+      }
       // Value noise from the cell's corners.
       const double sx = SmoothStep(ux), sy = SmoothStep(uy), sz = SmoothStep(uz);
       const double* c = cs.corner;
       const double x00 = c[0] + sx * (c[1] - c[0]), x10 = c[2] + sx * (c[3] - c[2]);
       const double x01 = c[4] + sx * (c[5] - c[4]), x11 = c[6] + sx * (c[7] - c[6]);
       const double y0 = x00 + sy * (x10 - x00), y1 = x01 + sy * (x11 - x01);
-      v += weight * (shapes + kNoiseAmplitude * (2.0 * (y0 + sz * (y1 - y0)) - 1.0));
+      v += l.weight * (shapes + kNoiseAmplitude * (2.0 * (y0 + sz * (y1 - y0)) - 1.0));
     }
     return static_cast<float>(std::clamp(v, 0.0, 255.0));
   }
 
  private:
+  static constexpr int kCellsKept = 64;  // per octave, direct-mapped on the cell index
+  struct Level {
+    double texels_per_cell = 0, weight = 0, half_texel = 0;
+  };
   struct Memo {
     bool valid = false;
     int64_t ix = 0, iy = 0, iz = 0;
     CellShape shape;
   };
+
+  const CellShape& Cell(int k, uint64_t key, int64_t ix, int64_t iy, int64_t iz) {
+    if (!kept_[k]) kept_[k] = std::make_unique<Memo[]>(kCellsKept);
+    Memo& m = kept_[k][static_cast<size_t>((ix * 7 + iy * 13 + iz * 31) & (kCellsKept - 1))];
+    if (!m.valid || m.ix != ix || m.iy != iy || m.iz != iz) {
+      MakeCellShape(key, ix, iy, iz, &m.shape);
+      m.valid = true;
+      m.ix = ix;
+      m.iy = iy;
+      m.iz = iz;
+    }
+    return m.shape;
+  }
+
   const ProceduralSky& sky_;
-  Memo memo_[kNumOctaves];
+  int num_levels_ = 0;
+  Level levels_[kNumOctaves];
+  std::unique_ptr<Memo[]> kept_[kNumOctaves];
 };
 
 float ProceduralSky::Evaluate(double dx, double dy, double dz, double texel_rad) const {
-  Evaluator e(*this);
-  return e(dx, dy, dz, texel_rad);
+  Evaluator e(*this, texel_rad);
+  return e(dx, dy, dz);
 }
 
 std::shared_ptr<const ProceduralSky::Tile> ProceduralSky::MakeTile(int level, int tx, int ty) const {
   auto tile = std::make_shared<Tile>(static_cast<size_t>(kStride * kStride));
-  Evaluator evaluate(*this);
   const int width = kCoarsestWidth << level;
   const int height = width / 2;
   const double texel_rad = 2.0 * kPi / width;
+  Evaluator evaluate(*this, texel_rad);
+  // The longitudes of the tile's columns, apron included, are the same on every row.
+  double sin_lon[kStride], cos_lon[kStride];
+  for (int i = -1; i <= kTileSize; ++i) {
+    const int gi = ((tx * kTileSize + i) % width + width) % width;
+    const double lon = (gi + 0.5) / width * 2.0 * kPi - kPi;
+    sin_lon[i + 1] = std::sin(lon);
+    cos_lon[i + 1] = std::cos(lon);
+  }
   for (int j = -1; j <= kTileSize; ++j) {
     const int gj = std::clamp(ty * kTileSize + j, 0, height - 1);
     const double lat = (gj + 0.5) / height * kPi - 0.5 * kPi;
     const double cl = std::cos(lat), sl = std::sin(lat);
     float* row = tile->data() + static_cast<size_t>((j + 1) * kStride);
-    for (int i = -1; i <= kTileSize; ++i) {
-      const int gi = ((tx * kTileSize + i) % width + width) % width;
-      const double lon = (gi + 0.5) / width * 2.0 * kPi - kPi;
-      row[i + 1] = evaluate(cl * std::sin(lon), sl, cl * std::cos(lon), texel_rad);
-    }
+    for (int i = 0; i < kStride; ++i) row[i] = evaluate(cl * sin_lon[i], sl, cl * cos_lon[i]);
   }
   return tile;
 }
