@@ -95,13 +95,13 @@ float SampleFootprint(const FrameRenderer::Pyramid& p, double x, double y, doubl
 // Panorama coordinates of n rays (need not be unit). Latitude asin(y / |d|) as
 // atan2(y, |(x, z)|): the same angle, and better conditioned near the poles. A loop of its own,
 // free of branches, so that it vectorises.
-void PanoramaCoords(size_t n, const Eigen::Vector3d* d, double width, double height, double* x, double* y) {
+PTZCAL_RENDER_ROW_LOOP void PanoramaCoords(size_t n, const double* dx, const double* dy, const double* dz,
+                                           double width, double height, double* x, double* y) {
   const double x_scale = width / (2.0 * kPi);
   const double y_scale = height / kPi;
   for (size_t i = 0; i < n; ++i) {
-    const double dx = d[i].x(), dy = d[i].y(), dz = d[i].z();
-    const double lon = render_math::Atan2(dx, dz);
-    const double lat = render_math::Atan2(dy, std::sqrt(dx * dx + dz * dz));
+    const double lon = render_math::Atan2(dx[i], dz[i]);
+    const double lat = render_math::Atan2(dy[i], std::sqrt(dx[i] * dx[i] + dz[i] * dz[i]));
     x[i] = (lon + kPi) * x_scale;
     y[i] = (lat + 0.5 * kPi) * y_scale;
   }
@@ -151,6 +151,22 @@ double Footprint(double x, double y, double xr, double yr, double xd, double yd,
   // Neither neighbour is far enough to need hypot's overflow care.
   const double dyr = yr - y, dyd = yd - y;
   return std::sqrt(std::max(dxr * dxr + dyr * dyr, dxd * dxd + dyd * dyd));
+}
+
+// Footprint(..., wrap_w) of the panorama at the n sample points of a row (a: this row, one more
+// point than n; b: the row below), the same arithmetic as a loop without branches.
+void PanoramaFootprints(size_t n, const double* xa, const double* ya, const double* xb, const double* yb,
+                        double wrap_w, double* footprint) {
+  for (size_t i = 0; i < n; ++i) {
+    double dxr = xa[i + 1] - xa[i];
+    double dxd = xb[i] - xa[i];
+    dxr = dxr > 0.5 * wrap_w ? dxr - wrap_w : dxr;
+    dxr = dxr < -0.5 * wrap_w ? dxr + wrap_w : dxr;
+    dxd = dxd > 0.5 * wrap_w ? dxd - wrap_w : dxd;
+    dxd = dxd < -0.5 * wrap_w ? dxd + wrap_w : dxd;
+    const double dyr = ya[i + 1] - ya[i], dyd = yb[i] - ya[i];
+    footprint[i] = std::sqrt(std::max(dxr * dxr + dyr * dyr, dxd * dxd + dyd * dyd));
+  }
 }
 
 Result<cv::Mat> ToGrey8(const cv::Mat& in, const std::string& what) {
@@ -409,27 +425,51 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
   std::optional<ProceduralSky::Sampler> sky_sampler;
   if (sky_) sky_sampler.emplace(*sky_);
 
-  // Rays of one row of sample points, one more than the row, for footprints.
-  auto compute_row = [&](int j, std::vector<Eigen::Vector3d>* rays) -> Result<void> {
-    rays->resize(static_cast<size_t>(sw) + 1);
+  // Rays of one row of sample points, one more than the row, for footprints; unit vectors, as
+  // three arrays so that the loops over them vectorise.
+  struct Rays {
+    std::vector<double> x, y, z;
+    Eigen::Vector3d operator[](size_t i) const { return {x[i], y[i], z[i]}; }
+  };
+  auto compute_row = [&](int j, Rays* rays) -> Result<void> {
+    const size_t n = static_cast<size_t>(sw) + 1;
+    rays->x.resize(n);
+    rays->y.resize(n);
+    rays->z.resize(n);
+    double* rx = rays->x.data();
+    double* ry = rays->y.data();
+    double* rz = rays->z.data();
     const double v = (j + 0.5) / s;
     const double yd = (v - k.cy) / k.fy;
     const double x_offset = k.cx + k.skew * yd;
     const double inv_fx = 1.0 / k.fx;
     const double inv_s = 1.0 / s;
-    for (int i = 0; i <= sw; ++i) {
-      const double u = (i + 0.5) * inv_s;
-      const double xd = (u - x_offset) * inv_fx;
-      double x = xd;
-      double y = yd;
-      if (undistorter) {
+    // Normalised image coordinates first (undistorted where there is distortion), then the
+    // rotation and the normalisation in one loop without branches.
+    for (size_t i = 0; i < n; ++i) {
+      const double u = (static_cast<double>(i) + 0.5) * inv_s;
+      rx[i] = (u - x_offset) * inv_fx;
+      ry[i] = yd;
+    }
+    if (undistorter) {
+      for (size_t i = 0; i < n; ++i) {
+        const double xd = rx[i];
         auto scale = undistorter->Scale(std::sqrt(xd * xd + yd * yd));
         if (!scale) return std::unexpected(scale.error());
-        x = xd * *scale;
-        y = yd * *scale;
+        rx[i] = xd * *scale;
+        ry[i] = yd * *scale;
       }
-      const Eigen::Vector3d d = ref_from_cam * Eigen::Vector3d(x, y, 1.0);
-      (*rays)[static_cast<size_t>(i)] = d * (1.0 / std::sqrt(d.squaredNorm()));
+    }
+    const Eigen::Matrix3d& m = ref_from_cam;
+    for (size_t i = 0; i < n; ++i) {
+      const double x = rx[i], y = ry[i];
+      const double dx = m(0, 0) * x + m(0, 1) * y + m(0, 2);
+      const double dy = m(1, 0) * x + m(1, 1) * y + m(1, 2);
+      const double dz = m(2, 0) * x + m(2, 1) * y + m(2, 2);
+      const double inv_norm = 1.0 / std::sqrt(dx * dx + dy * dy + dz * dz);
+      rx[i] = dx * inv_norm;
+      ry[i] = dy * inv_norm;
+      rz[i] = dz * inv_norm;
     }
     return {};
   };
@@ -438,11 +478,14 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
   cv::Mat kind(sh, sw, CV_8U);  // 0 panorama, 1 plane, 2 mover, 3 flat sky
   const bool flat_sky = flat_sky_.enabled;
   const double sin_horizon = std::sin(flat_sky_.horizon_elevation_deg * kPi / 180.0);
-  std::vector<Eigen::Vector3d> row_a, row_b;
+  Rays row_a, row_b;
   if (auto ok = compute_row(0, &row_a); !ok) return std::unexpected(ok.error());
   std::vector<double> pano_x_a(static_cast<size_t>(sw) + 1), pano_y_a(pano_x_a.size());
   std::vector<double> pano_x_b(pano_x_a.size()), pano_y_b(pano_x_a.size());
-  PanoramaCoords(row_a.size(), row_a.data(), pano_w, pano_h, pano_x_a.data(), pano_y_a.data());
+  PanoramaCoords(row_a.x.size(), row_a.x.data(), row_a.y.data(), row_a.z.data(), pano_w, pano_h, pano_x_a.data(),
+                 pano_y_a.data());
+  std::vector<double> pano_fp(static_cast<size_t>(sw)), sky_fp_row(sky_sampler ? pano_fp.size() : 0);
+  const bool panorama_only = planes_.empty() && movers.empty() && !flat_sky;
   std::vector<int> sky_index(sky_sampler ? static_cast<size_t>(sw) : 0);
   std::vector<double> sky_x(sky_index.size()), sky_y(sky_index.size()), sky_fp(sky_index.size());
   std::vector<float> sky_value(sky_index.size());
@@ -451,15 +494,34 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
   long num_sky = 0;
   for (int j = 0; j < sh; ++j) {
     if (auto ok = compute_row(j + 1, &row_b); !ok) return std::unexpected(ok.error());
-    PanoramaCoords(row_b.size(), row_b.data(), pano_w, pano_h, pano_x_b.data(), pano_y_b.data());
+    PanoramaCoords(row_b.x.size(), row_b.x.data(), row_b.y.data(), row_b.z.data(), pano_w, pano_h, pano_x_b.data(),
+                   pano_y_b.data());
+    PanoramaFootprints(static_cast<size_t>(sw), pano_x_a.data(), pano_y_a.data(), pano_x_b.data(), pano_y_b.data(),
+                       pano_w, pano_fp.data());
+    if (sky_sampler)
+      for (size_t i = 0; i < pano_fp.size(); ++i) sky_fp_row[i] = SkyFootprint(pano_fp[i], s);
     float* out = samples.ptr<float>(j);
     uint8_t* kind_row = kind.ptr<uint8_t>(j);
+    if (panorama_only) {
+      // Every sample point shows the panorama: the row in one call.
+      std::fill(kind_row, kind_row + sw, uint8_t{0});
+      if (sky_sampler) {
+        sky_sampler->SampleRow(sw, pano_x_a.data(), pano_y_a.data(), sky_fp_row.data(), out);
+      } else {
+        for (size_t i = 0; i < static_cast<size_t>(sw); ++i)
+          out[i] = SampleFootprint(panorama_, pano_x_a[i], pano_y_a[i], pano_fp[i]);
+      }
+      std::swap(row_a, row_b);
+      std::swap(pano_x_a, pano_x_b);
+      std::swap(pano_y_a, pano_y_b);
+      continue;
+    }
     int num_sky_row = 0;
     for (int i = 0; i < sw; ++i) {
       const size_t ii = static_cast<size_t>(i);
-      const Eigen::Vector3d& d = row_a[ii];
-      const Eigen::Vector3d& d_right = row_a[ii + 1];
-      const Eigen::Vector3d& d_down = row_b[ii];
+      const Eigen::Vector3d d = row_a[ii];
+      const Eigen::Vector3d d_right = row_a[ii + 1];
+      const Eigen::Vector3d d_down = row_b[ii];
       // Nearest plane first: planes are the only surfaces at finite depth.
       const PlaneData* best_plane = nullptr;
       PlaneHit best_hit{std::numeric_limits<double>::infinity(), 0, 0, false};
@@ -507,15 +569,14 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
           continue;
         }
       }
-      const double fp = Footprint(pano_x_a[ii], pano_y_a[ii], pano_x_a[ii + 1], pano_y_a[ii + 1],
-                                  pano_x_b[ii], pano_y_b[ii], pano_w);
+      const double fp = pano_fp[ii];
       kind_row[i] = 0;
       if (sky_sampler) {
         // Gathered and sampled with the rest of the row's panorama samples below.
         sky_index[static_cast<size_t>(num_sky_row)] = i;
         sky_x[static_cast<size_t>(num_sky_row)] = pano_x_a[ii];
         sky_y[static_cast<size_t>(num_sky_row)] = pano_y_a[ii];
-        sky_fp[static_cast<size_t>(num_sky_row)] = SkyFootprint(fp, s);
+        sky_fp[static_cast<size_t>(num_sky_row)] = sky_fp_row[ii];
         ++num_sky_row;
       } else {
         out[i] = SampleFootprint(panorama_, pano_x_a[ii], pano_y_a[ii], fp);

@@ -125,6 +125,14 @@ inline int64_t FloorToInt64(double v) {
   const auto i = static_cast<int64_t>(v);
   return i - (v < static_cast<double>(i) ? 1 : 0);
 }
+// floor(v) for |v| < 2^51 in double arithmetic alone (so that a loop of it vectorises): adding and
+// subtracting 1.5 * 2^52 rounds to the nearest integer (the default rounding mode), then one step
+// down where that went up.
+inline double FloorSmall(double v) {
+  constexpr double kRound = 6755399441055744.0;  // 1.5 * 2^52
+  const double r = (v + kRound) - kRound;
+  return r > v ? r - 1.0 : r;
+}
 
 }  // namespace
 
@@ -155,6 +163,10 @@ ProceduralSky::ProceduralSky(uint64_t seed, size_t cache_bytes) : seed_(seed), c
 // used last (64, direct-mapped on the cell index): neighbouring texels mostly share the cells of
 // all but the finest octaves, and the next row of a tile revisits the cells of the row before.
 class ProceduralSky::Evaluator {
+  struct Level {
+    double texels_per_cell = 0, weight = 0, half_texel = 0;
+  };
+
  public:
   Evaluator(const ProceduralSky& sky, double texel_rad) : sky_(sky) {
     for (size_t k = 0; k < sky_.octaves_.size(); ++k) {
@@ -196,11 +208,86 @@ class ProceduralSky::Evaluator {
     return static_cast<float>(std::clamp(v, 0.0, 255.0));
   }
 
+  // The texels of one tile row: n directions (dx[i], dy, dz[i]), n <= kStride, each texel equal
+  // bit for bit to operator() at that direction (same operations in the same order), octave by
+  // octave over the row instead: the row's points are in one cell of an octave over runs of
+  // texels (the whole row for the coarse octaves), and a run is one loop without branches over
+  // constants of its cell, which vectorises. A shape's contribution is computed in full at every
+  // texel of the run (exactly zero beyond its reach, as the skip in operator() assumes).
+  PTZCAL_RENDER_ROW_LOOP void Row(int n, const double* dx, double dy, const double* dz, float* out) {
+    for (int i = 0; i < n; ++i) v_[i] = 128.0;
+    for (int k = 0; k < num_levels_; ++k) {
+      const Octave& o = sky_.octaves_[static_cast<size_t>(k)];
+      const Level& l = levels_[k];
+      const double* r = o.rot;
+      for (int i = 0; i < n; ++i) {
+        const double px = (r[0] * dx[i] + r[1] * dy + r[2] * dz[i]) * o.inv_cell + o.shift[0];
+        const double py = (r[3] * dx[i] + r[4] * dy + r[5] * dz[i]) * o.inv_cell + o.shift[1];
+        const double pz = (r[6] * dx[i] + r[7] * dy + r[8] * dz[i]) * o.inv_cell + o.shift[2];
+        // |p| < 2^31: inv_cell * |d| is at most 2^14 / 0.6 and the shift below 1000.
+        const double fx = FloorSmall(px), fy = FloorSmall(py), fz = FloorSmall(pz);
+        ix_[i] = fx;
+        iy_[i] = fy;
+        iz_[i] = fz;
+        ux_[i] = px - fx;
+        uy_[i] = py - fy;
+        uz_[i] = pz - fz;
+      }
+      for (int a = 0; a < n;) {
+        int b = a + 1;
+        while (b < n && ix_[b] == ix_[a] && iy_[b] == iy_[a] && iz_[b] == iz_[a]) ++b;
+        const CellShape& cs = Cell(k, o.key, static_cast<int64_t>(ix_[a]), static_cast<int64_t>(iy_[a]),
+                                   static_cast<int64_t>(iz_[a]));
+        RunOfCell(cs, l, a, b);
+        a = b;
+      }
+    }
+    for (int i = 0; i < n; ++i) out[i] = static_cast<float>(std::clamp(v_[i], 0.0, 255.0));
+  }
+
  private:
   static constexpr int kCellsKept = 64;  // per octave, direct-mapped on the cell index
-  struct Level {
-    double texels_per_cell = 0, weight = 0, half_texel = 0;
-  };
+  static constexpr int kRow = kStride;
+
+  // Texels a..b of the row, all in the cell `cs` of one octave.
+  void RunOfCell(const CellShape& cs, const Level& l, int a, int b) {
+    const double tpc = l.texels_per_cell;
+    for (int i = a; i < b; ++i) shapes_[i] = 0.0;
+    for (const Shape& sh : cs.shape) {
+      const double cx = sh.cx, cy = sh.cy, cz = sh.cz, contrast = sh.contrast;
+      if (sh.ball) {
+        const double rad = sh.r;
+        for (int i = a; i < b; ++i) {
+          const double x = ux_[i] - cx, y = uy_[i] - cy, z = uz_[i] - cz;
+          const double d = std::sqrt(x * x + y * y + z * z) - rad;
+          shapes_[i] += contrast * std::clamp(0.5 - d * tpc, 0.0, 1.0);
+        }
+      } else {
+        const double* m = sh.m;
+        const double ex = sh.ex, ey = sh.ey, ez = sh.ez;
+        for (int i = a; i < b; ++i) {
+          const double x = ux_[i] - cx, y = uy_[i] - cy, z = uz_[i] - cz;
+          const double rx = m[0] * x + m[1] * y + m[2] * z;
+          const double ry = m[3] * x + m[4] * y + m[5] * z;
+          const double rz = m[6] * x + m[7] * y + m[8] * z;
+          const double qx = std::abs(rx) - ex, qy = std::abs(ry) - ey, qz = std::abs(rz) - ez;
+          const double ox = std::max(qx, 0.0), oy = std::max(qy, 0.0), oz = std::max(qz, 0.0);
+          const double d = std::sqrt(ox * ox + oy * oy + oz * oz) + std::min(std::max(qx, std::max(qy, qz)), 0.0);
+          shapes_[i] += contrast * std::clamp(0.5 - d * tpc, 0.0, 1.0);
+        }
+      }
+    }
+    const double* c = cs.corner;
+    const double weight = l.weight;
+    for (int i = a; i < b; ++i) {
+      const double sx = SmoothStep(ux_[i]), sy = SmoothStep(uy_[i]), sz = SmoothStep(uz_[i]);
+      const double x00 = c[0] + sx * (c[1] - c[0]), x10 = c[2] + sx * (c[3] - c[2]);
+      const double x01 = c[4] + sx * (c[5] - c[4]), x11 = c[6] + sx * (c[7] - c[6]);
+      const double y0 = x00 + sy * (x10 - x00), y1 = x01 + sy * (x11 - x01);
+      v_[i] += weight * (shapes_[i] + kNoiseAmplitude * (2.0 * (y0 + sz * (y1 - y0)) - 1.0));
+    }
+  }
+
   struct Memo {
     bool valid = false;
     int64_t ix = 0, iy = 0, iz = 0;
@@ -223,6 +310,9 @@ class ProceduralSky::Evaluator {
   const ProceduralSky& sky_;
   int num_levels_ = 0;
   Level levels_[kNumOctaves];
+  // Row() state, one entry per texel of the row.
+  double v_[kRow], shapes_[kRow], ux_[kRow], uy_[kRow], uz_[kRow];
+  double ix_[kRow], iy_[kRow], iz_[kRow];  // the cell, as integral doubles
   std::unique_ptr<Memo[]> kept_[kNumOctaves];
 };
 
@@ -249,8 +339,12 @@ std::shared_ptr<const ProceduralSky::Tile> ProceduralSky::MakeTile(int level, in
     const int gj = std::clamp(ty * kTileSize + j, 0, height - 1);
     const double lat = (gj + 0.5) / height * kPi - 0.5 * kPi;
     const double cl = std::cos(lat), sl = std::sin(lat);
-    float* row = tile->data() + static_cast<size_t>((j + 1) * kStride);
-    for (int i = 0; i < kStride; ++i) row[i] = evaluate(cl * sin_lon[i], sl, cl * cos_lon[i]);
+    double dx[kStride], dz[kStride];
+    for (int i = 0; i < kStride; ++i) {
+      dx[i] = cl * sin_lon[i];
+      dz[i] = cl * cos_lon[i];
+    }
+    evaluate.Row(kStride, dx, sl, dz, tile->data() + static_cast<size_t>((j + 1) * kStride));
   }
   return tile;
 }
@@ -289,11 +383,12 @@ size_t ProceduralSky::CachedBytes() const {
 
 const float* ProceduralSky::Sampler::TexelsAt(int level, int tx, int ty) {
   const uint64_t key = TileKey(level, tx, ty);
-  if (memo_key_[level] != key || !memo_tile_[level]) {
+  if (memo_key_[level] != key || memo_data_[level] == nullptr) {
     memo_tile_[level] = sky_.GetTile(level, tx, ty);
     memo_key_[level] = key;
+    memo_data_[level] = memo_tile_[level]->data();
   }
-  return memo_tile_[level]->data();
+  return memo_data_[level];
 }
 
 namespace {
@@ -359,20 +454,60 @@ float ProceduralSky::Sampler::Sample(double x, double y, double footprint) {
   return static_cast<float>((1.0 - t) * a + t * b);
 }
 
+// Where one point falls on one level, as SampleLevel finds it: the texel (column wrapped, row
+// clamped) and the bilinear weights, in double arithmetic without branches, so that a loop over
+// a row of points vectorises.
+inline ProceduralSky::Sampler::TexelSpot ProceduralSky::Sampler::Spot(double x, double y, double scale) {
+  const double width = FinestWidth() * scale;  // both powers of two: exact
+  const double height = 0.5 * width;
+  const double xs = x * scale - 0.5;
+  const double ys = y * scale - 0.5;
+  double col = FloorSmall(xs);
+  double row = FloorSmall(ys);
+  const double ax = xs - col;
+  double ay = ys - row;
+  col = col < 0.0 ? col + width : col;  // x is within one texel of [0, width) here
+  col = col >= width ? col - width : col;
+  ay = row < 0.0 || row >= height - 1.0 ? 0.0 : ay;
+  row = row < 0.0 ? 0.0 : row;
+  row = row >= height - 1.0 ? height - 1.0 : row;
+  return {col, row, static_cast<float>(ax), static_cast<float>(ay)};
+}
+
+// SampleLevel's bilinear read at a spot found by Spot.
+inline float ProceduralSky::Sampler::Bilinear(int level, const TexelSpot& spot) {
+  const int i0 = static_cast<int>(spot.col), j0 = static_cast<int>(spot.row);
+  const int tx = i0 / kTileSize, ty = j0 / kTileSize;
+  const float* r0 = TexelsAt(level, tx, ty) + ((j0 - ty * kTileSize + 1) * kStride + (i0 - tx * kTileSize + 1));
+  const float* r1 = r0 + kStride;
+  const float top = r0[0] + spot.ax * (r0[1] - r0[0]);
+  const float bottom = r1[0] + spot.ax * (r1[1] - r1[0]);
+  return top + spot.ay * (bottom - top);
+}
+
 void ProceduralSky::Sampler::SampleRow(int n, const double* x, const double* y, const double* footprint, float* out) {
   if (n <= 0) return;
-  row_level_.resize(static_cast<size_t>(n));
-  row_weight_.resize(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) LevelOf(footprint[i], &row_level_[static_cast<size_t>(i)], &row_weight_[static_cast<size_t>(i)]);
-  for (int i = 0; i < n; ++i) {
-    const int l0 = row_level_[static_cast<size_t>(i)];
-    const double t = row_weight_[static_cast<size_t>(i)];
-    const float a = SampleLevel(kFinest - l0, x[i], y[i]);
+  const size_t count = static_cast<size_t>(n);
+  row_level_.resize(count);
+  row_weight_.resize(count);
+  spots_.resize(2 * count);
+  for (size_t i = 0; i < count; ++i) LevelOf(footprint[i], &row_level_[i], &row_weight_[i]);
+  // Where each point falls on its two levels: kFinest - l0 and the next coarser one (for the
+  // coarsest level l0 = kFinest the second is never read).
+  for (size_t i = 0; i < count; ++i) {
+    const double scale = render_math::Exp2Int(-row_level_[i]);
+    spots_[2 * i] = Spot(x[i], y[i], scale);
+    spots_[2 * i + 1] = Spot(x[i], y[i], 0.5 * scale);
+  }
+  for (size_t i = 0; i < count; ++i) {
+    const int l0 = row_level_[i];
+    const double t = row_weight_[i];
+    const float a = Bilinear(kFinest - l0, spots_[2 * i]);
     if (l0 >= kFinest || t <= 0.0) {
       out[i] = a;
       continue;
     }
-    const float b = SampleLevel(kFinest - l0 - 1, x[i], y[i]);
+    const float b = Bilinear(kFinest - l0 - 1, spots_[2 * i + 1]);
     out[i] = static_cast<float>((1.0 - t) * a + t * b);
   }
 }

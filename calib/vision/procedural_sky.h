@@ -59,15 +59,23 @@ class ProceduralSky {
     void SampleRow(int n, const double* x, const double* y, const double* footprint, float* out);
 
    private:
+    struct TexelSpot {
+      double col, row;  // integral
+      float ax, ay;
+    };
+    static TexelSpot Spot(double x, double y, double scale);
+    float Bilinear(int level, const TexelSpot& spot);
     float SampleLevel(int level, double x, double y);
     const float* TexelsAt(int level, int tx, int ty);
     // The finer level (counted from the finest) and the weight of the coarser one, per point.
     std::vector<int> row_level_;
     std::vector<double> row_weight_;
+    std::vector<TexelSpot> spots_;  // per point: on the finer level, then on the coarser
     const ProceduralSky& sky_;
     // The tile used last on each level (neighbouring samples mostly share it).
     uint64_t memo_key_[kNumLevels] = {};
     std::shared_ptr<const std::vector<float>> memo_tile_[kNumLevels];
+    const float* memo_data_[kNumLevels] = {};  // memo_tile_'s texels
   };
 
   // The content at a unit direction, band-limited to texel_rad (radians): what one texel of that

@@ -17,6 +17,15 @@
 #include <cstdint>
 #include <numbers>
 
+// On x86-64 the renderer's vectorised row loops are also compiled for AVX2 (4 doubles a vector
+// instead of SSE2's 2) and the loader picks the variant the CPU runs (GCC function multiversioning).
+// AVX2 alone brings no FMA, so both variants round alike: the same frames on every x86-64 CPU.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)
+#define PTZCAL_RENDER_ROW_LOOP __attribute__((target_clones("avx2", "default")))
+#else
+#define PTZCAL_RENDER_ROW_LOOP
+#endif
+
 namespace ptzcal::calib::vision::render_math {
 
 // atan(t) for |t| <= tan(pi/8): t h(t^2), h a degree-10 polynomial (a Chebyshev fit of
@@ -57,14 +66,14 @@ inline double Atan2(double y, double x) {
 // log2(v) for a positive finite normal v: exponent plus 2 atanh(s) / ln 2 of the mantissa m in
 // [sqrt(1/2), sqrt(2)), s = (m - 1) / (m + 1), |s| <= 0.172 (series to s^13).
 inline double Log2(double v) {
-  uint64_t bits = std::bit_cast<uint64_t>(v);
-  int e = static_cast<int>((bits >> 52) & 0x7ff) - 1023;
-  bits = (bits & 0x000fffffffffffffULL) | 0x3ff0000000000000ULL;
-  double m = std::bit_cast<double>(bits);
-  if (m > std::numbers::sqrt2) {
-    m *= 0.5;
-    ++e;
-  }
+  const uint64_t bits = std::bit_cast<uint64_t>(v);
+  // The exponent field as a double without an integer conversion (none vectorises on SSE2): the
+  // field (below 2^11) as the low mantissa bits of 2^52.
+  double e = (std::bit_cast<double>(0x4330000000000000ULL | (bits >> 52)) - 4503599627370496.0) - 1023.0;
+  double m = std::bit_cast<double>((bits & 0x000fffffffffffffULL) | 0x3ff0000000000000ULL);
+  const bool high = m > std::numbers::sqrt2;
+  m = high ? 0.5 * m : m;
+  e = high ? e + 1.0 : e;
   const double s = (m - 1.0) / (m + 1.0);
   const double s2 = s * s;
   const double series =

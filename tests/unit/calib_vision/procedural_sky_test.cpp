@@ -5,8 +5,12 @@
 
 #include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
+#include <random>
 #include <thread>
+#include <vector>
 
 #include "calib/core/rotation.h"
 #include "calib/vision/features.h"
@@ -149,6 +153,70 @@ TEST(ProceduralSky, SameSeedSameFramesFromAnyThread) {
   SceneOptions other = so;
   other.seed = 3;
   EXPECT_GT(cv::norm(c, FrameRenderer::Create(other)->Render(Spec(3000.0, {5.0, 1.0, 0.0}))->grey, cv::NORM_L1), 0.0);
+}
+
+// A tile's texels are made a row at a time, octave by octave (vectorised); each must be the
+// content Evaluate gives at the texel's centre direction (texel by texel over the octaves), bit
+// for bit. Read back through the sampler at exact texel centres (footprint 2^l picks level
+// kFinest - l with weight 0, the centre gives bilinear weights 0), on levels from coarse to
+// finer than any test frame uses, apron rows and columns included (texels at tile borders).
+TEST(ProceduralSky, TileTexelsAreTheContentAtTheirCentres) {
+  const ProceduralSky sky(9);
+  ProceduralSky::Sampler sampler(sky);
+  constexpr int kFinest = ProceduralSky::kNumLevels - 1;
+  std::mt19937 rng(5);
+  int checked = 0;
+  for (int level : {0, 3, 6, 8, 11, 14}) {
+    const int width = ProceduralSky::kCoarsestWidth << level;
+    const int height = width / 2;
+    const double texel_rad = 2.0 * std::numbers::pi / width;
+    std::uniform_int_distribution<int> col(0, width - 1), row(0, height - 1);
+    for (int n = 0; n < 120; ++n) {
+      int i = col(rng), j = row(rng);
+      if (n % 3 == 0) i = (i / ProceduralSky::kTileSize) * ProceduralSky::kTileSize + (n % 2 ? 0 : ProceduralSky::kTileSize - 1);
+      if (n % 5 == 0) j = n % 2 ? 0 : height - 1;
+      const double lat = (j + 0.5) / height * std::numbers::pi - 0.5 * std::numbers::pi;
+      const double lon = (i + 0.5) / width * 2.0 * std::numbers::pi - std::numbers::pi;
+      const float expected =
+          sky.Evaluate(std::cos(lat) * std::sin(lon), std::sin(lat), std::cos(lat) * std::cos(lon), texel_rad);
+      const double scale = std::ldexp(1.0, kFinest - level);
+      const float got = sampler.Sample((i + 0.5) * scale, (j + 0.5) * scale, scale);
+      ASSERT_EQ(got, expected) << "level " << level << " texel " << i << ", " << j;
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 720);
+}
+
+// SampleRow (the renderer's path) equals Sample point by point, bit for bit, for footprints
+// below one texel, on every level and between levels, at the seam and the poles.
+TEST(ProceduralSky, SampleRowEqualsSample) {
+  const ProceduralSky sky(2);
+  ProceduralSky::Sampler by_row(sky), by_point(sky);
+  std::mt19937 rng(3);
+  const double w = ProceduralSky::FinestWidth();
+  std::uniform_real_distribution<double> x(0.0, w), y(0.0, 0.5 * w), offset(-40.0, 40.0);
+  std::uniform_real_distribution<double> lod(-1.0, ProceduralSky::kNumLevels + 1.0);
+  // Clusters of points (a frame's row is one; a scattered set would make a tile per point on the
+  // fine levels), among them one across the seam and one at each pole.
+  constexpr int kClusters = 16, kPerCluster = 250, kN = kClusters * kPerCluster;
+  std::vector<double> xs(kN), ys(kN), fps(kN);
+  for (int c = 0; c < kClusters; ++c) {
+    const double cx = c == 0 ? 0.0 : x(rng);
+    const double cy = c == 1 ? 0.0 : c == 2 ? 0.5 * w : y(rng);
+    for (int n = 0; n < kPerCluster; ++n) {
+      const size_t k = static_cast<size_t>(c * kPerCluster + n);
+      xs[k] = std::fmod(cx + offset(rng) + w, w);
+      ys[k] = std::clamp(cy + offset(rng), 0.0, std::nextafter(0.5 * w, 0.0));
+      fps[k] = std::exp2(lod(rng));
+    }
+  }
+  std::vector<float> row(kN);
+  by_row.SampleRow(kN, xs.data(), ys.data(), fps.data(), row.data());
+  for (int i = 0; i < kN; ++i) {
+    const size_t k = static_cast<size_t>(i);
+    ASSERT_EQ(row[k], by_point.Sample(xs[k], ys[k], fps[k])) << i;
+  }
 }
 
 }  // namespace
