@@ -67,6 +67,28 @@ void BM_RenderFrame640x480(benchmark::State& state) {
 }
 BENCHMARK(BM_RenderFrame640x480)->Args({1, 0})->Args({2, 0})->Args({2, 1})->Unit(benchmark::kMillisecond);
 
+// A view not seen before, as the mock camera renders at each new pose: the frame above plus
+// making the procedural sky's tiles it needs (BM_RenderFrame640x480 repeats one view, whose tiles
+// are cached after the first iteration). Pan steps of 50 deg (more than the widest field here),
+// alternating tilt, at the mock's default wide (700 px) and tele (2100 px) focal lengths.
+void BM_RenderNewView640x480(benchmark::State& state) {
+  SceneOptions so;
+  so.seed = 3;
+  auto made = FrameRenderer::Create(so);
+  if (!made) std::abort();
+  FrameSpec s = Spec(0.0, 0.0, 0);
+  s.intrinsics = Intrinsics::SquarePixels(static_cast<double>(state.range(0)), 327.0, 233.0);
+  int k = 0;
+  for (auto _ : state) {
+    s.angles = {50.0 * k, k % 2 == 0 ? 10.0 : -10.0, 0.0};
+    ++k;
+    auto f = made->Render(s);
+    benchmark::DoNotOptimize(f);
+  }
+  state.SetLabel("f " + std::to_string(state.range(0)) + " px, supersample 2");
+}
+BENCHMARK(BM_RenderNewView640x480)->Arg(700)->Arg(2100)->Unit(benchmark::kMillisecond);
+
 void BM_DetectAndMatch(benchmark::State& state) {
   FeatureOptions fo;
   fo.detector = static_cast<DetectorType>(state.range(0));

@@ -452,12 +452,15 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
       ry[i] = yd;
     }
     if (undistorter) {
+      // xd is linear along the row, so the distorted radius is largest at one of its ends: one
+      // range check for the row.
+      const double rd_ends = std::max(std::sqrt(rx[0] * rx[0] + yd * yd), std::sqrt(rx[n - 1] * rx[n - 1] + yd * yd));
+      if (auto in_range = undistorter->Scale(rd_ends); !in_range) return std::unexpected(in_range.error());
       for (size_t i = 0; i < n; ++i) {
         const double xd = rx[i];
-        auto scale = undistorter->Scale(std::sqrt(xd * xd + yd * yd));
-        if (!scale) return std::unexpected(scale.error());
-        rx[i] = xd * *scale;
-        ry[i] = yd * *scale;
+        const double scale = undistorter->ScaleInRange(std::sqrt(xd * xd + yd * yd));
+        rx[i] = xd * scale;
+        ry[i] = yd * scale;
       }
     }
     const Eigen::Matrix3d& m = ref_from_cam;

@@ -73,6 +73,11 @@ class RadialScaleTable {
     if (!(rd >= 0.0 && rd <= max_rd_))
       return MakeError(Errc::kInvalidArgument,
                        "undistortion: distorted radius outside the range of the table");
+    return ScaleInRange(rd);
+  }
+  // Scale for an rd the caller has checked is in [0, MaxDistortedRadius()] (the renderer checks
+  // the ends of a row of sample points, where rd is largest, then reads the whole row).
+  double ScaleInRange(double rd) const {
     const double x = rd * inv_step_;
     const size_t i = std::min(static_cast<size_t>(x), scale_.size() - 2);
     const double t = x - static_cast<double>(i);
