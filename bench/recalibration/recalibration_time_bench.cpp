@@ -25,6 +25,8 @@ struct Run {
   double client_wall_s = 0;
 };
 
+bool g_print_events = false;
+
 Run Recalibrate(JsonClient& c, const std::vector<double>& zooms) {
   Run run;
   const auto t0 = std::chrono::steady_clock::now();
@@ -39,6 +41,7 @@ Run Recalibrate(JsonClient& c, const std::vector<double>& zooms) {
       run.error = "no JOB event within 30 min";
       return run;
     }
+    if (g_print_events) std::printf("  %s\n", e->dump().c_str());
     if ((*e)["class"] == "JOB" && (*e)["state"] != "running") {
       run.client_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       run.ok = (*e)["state"] == "done";
@@ -59,8 +62,10 @@ int main(int argc, char** argv) {
       one_only = true;
     } else if (a == "--log") {
       print_log = true;
+    } else if (a == "--events") {
+      g_print_events = true;
     } else {
-      std::fprintf(stderr, "usage: %s [--one] [--log]\n  --one  only the 1-setting case\n  --log  print the daemon's log\n",
+      std::fprintf(stderr, "usage: %s [--one] [--log] [--events]\n  --one     only the 1-setting case\n  --log     print the daemon's log\n  --events  print the job's events\n",
                    argv[0]);
       return 2;
     }

@@ -120,6 +120,12 @@ constexpr double kFirstProbeDeg = 0.1;
 constexpr double kUsefulFraction = 0.1;
 constexpr double kAimFraction = 0.2;
 constexpr int kMaxProbes = 6;
+// A probe grows the next one towards kAimFraction by at most kMaxProbeGrowth, or by at most
+// kMaxProbeGrowthUnsure while the image moved less than kSureMotionPx (a motion that small is
+// measured to a few per cent only, and a wrong jump could lose the overlap at a narrow field).
+constexpr double kMaxProbeGrowth = 100.0;
+constexpr double kMaxProbeGrowthUnsure = 10.0;
+constexpr double kSureMotionPx = 1.0;
 // The zoom chain halves a step whose frames do not match, down to this much normalised zoom.
 constexpr double kMinZoomStep = 1.0 / 256.0;
 
@@ -354,6 +360,26 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     return std::move(*f);
   };
 
+  // A frame's features detected on the background thread (with the seconds it took), for a frame
+  // whose features are not needed before the head's next move.
+  using PendingFeatures = std::future<std::pair<Result<FeaturesHandle>, double>>;
+  auto detect_in_background = [&](const drivers::Image& grey) -> PendingFeatures {
+    return background.Submit([&vision, grey] {
+      const auto t0 = SteadyClock::now();
+      auto f = vision.BootstrapFeatures(grey);
+      return std::pair<Result<FeaturesHandle>, double>(
+          f ? Result<FeaturesHandle>(std::move(*f)) : std::unexpected(Prefixed("features: ", FromCalib(f.error()))),
+          std::chrono::duration<double>(SteadyClock::now() - t0).count());
+    });
+  };
+  auto await_features = [&](PendingFeatures& pending) -> Result<FeaturesHandle> {
+    const auto t_wait = SteadyClock::now();
+    auto [f, seconds] = pending.get();
+    features_background_s += seconds;
+    features_wait_s += since(t_wait);
+    return f;
+  };
+
   // A settled view: the head moved and settled, one frame grabbed there and its features.
   struct SettledView {
     drivers::PtzPosition pose;
@@ -417,16 +443,20 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     Eigen::Vector2d principal_point;
     std::optional<double> chain_focal;
     std::optional<calib::PrincipalPointLink> chain_link;
+    // The first setting's reference features are detected while the head makes the first probe.
+    PendingFeatures ref_pending;
     if (!chain) {
       drivers::AbsoluteMove zm;
       zm.pan_deg = home.pan_deg;
       zm.tilt_deg = home.tilt_deg;
       if (caps.has_zoom) zm.zoom = zoom;
-      auto view = view_at(zm);
-      if (!view) return abort(Prefixed(where + ": ", view.error()));
-      ref_pose = view->pose;
-      ref_frame = std::move(view->frame);
-      ref_features = std::move(view->features);
+      auto at = move_and_settle(zm);
+      if (!at) return abort(Prefixed(where + ": ", at.error()));
+      auto f = grab();
+      if (!f) return abort(Prefixed(where + ": ", f.error()));
+      ref_pose = *at;
+      ref_frame = std::move(*f);
+      ref_pending = detect_in_background(ref_frame.grey);
       principal_point = calib::ImageSize{ref_frame.grey.width, ref_frame.grey.height}.Centre();
     } else {
       // Zoom with the head still, from the last calibrated setting; a step whose frames do not
@@ -505,6 +535,13 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                                              : std::string());
     }
     input.image_size = {ref_frame.grey.width, ref_frame.grey.height};
+    auto need_ref_features = [&]() -> Result<void> {
+      if (!ref_pending.valid()) return {};
+      auto f = await_features(ref_pending);
+      if (!f) return std::unexpected(f.error());
+      ref_features = std::move(*f);
+      return {};
+    };
 
     // 2. Probe: pan, then tilt, from the reference pose, growing from kFirstProbeDeg until the
     // image moves by a useful fraction of the frame.
@@ -532,6 +569,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         m.tilt_deg = ref_pose.tilt_deg + (pan_axis ? 0.0 : sign * d);
         auto view = view_at(m);
         if (!view) return std::unexpected(view.error());
+        if (auto r = need_ref_features(); !r) return std::unexpected(r.error());
         const auto t_measure = SteadyClock::now();
         const ProbeMeasurement pm = vision.MeasureProbe(ref_features, view->features, input.image_size, principal_point,
                                                  ref_pose.pan_deg, ref_pose.tilt_deg, view->pose.pan_deg, view->pose.tilt_deg);
@@ -557,8 +595,9 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
           best.weight = pm.motion_fraction;
         }
         if (pm.motion_fraction >= kUsefulFraction || d < delta) break;  // useful, or the limits allow no more
-        const double grow = pm.motion_fraction > 0 ? kAimFraction / pm.motion_fraction : 10.0;
-        delta = d * std::clamp(grow, 1.5, 10.0);
+        const double max_grow = pm.motion_px.norm() >= kSureMotionPx ? kMaxProbeGrowth : kMaxProbeGrowthUnsure;
+        const double grow = pm.motion_fraction > 0 ? kAimFraction / pm.motion_fraction : max_grow;
+        delta = d * std::clamp(grow, 1.5, max_grow);
       }
       if (!best.focal_px) return MakeError(Errc::kDegenerateMotion, last_reason);
       return best;
@@ -591,11 +630,12 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                                          " px) disagree by more than 25%"});
 
     // 3. The ring, planned from the focal just measured.
+    if (auto r = need_ref_features(); !r) return abort(Prefixed(where + ": ", r.error()));
     // Each frame's features are detected on the background thread while the head moves on to
     // the next pose; the solve takes them as they are.
     const auto poses = PlanPoses(home.pan_deg, home.tilt_deg, focal, input.image_size, plan, cfg.limits);
     const int total = static_cast<int>(poses.size());
-    std::vector<std::future<std::pair<Result<FeaturesHandle>, double>>> ring_features;
+    std::vector<PendingFeatures> ring_features;
     // The ring starts where the reference frame was taken (unless the limits shifted it): that
     // frame, grabbed there settled, is the ring's first, and the head goes straight on.
     const double same_pose_deg = 0.5 * std::max({caps.pan_step_deg, caps.tilt_step_deg, 1e-6});
@@ -620,23 +660,12 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       auto frame = grab();
       if (!frame) return abort(Prefixed(where + ": ", frame.error()));
       input.frames.push_back({frame->grey, at->pan_deg, at->tilt_deg, at->zoom, at->zoom_raw, nullptr});
-      ring_features.push_back(background.Submit([&vision, grey = frame->grey] {
-        const auto t0 = SteadyClock::now();
-        auto f = vision.BootstrapFeatures(grey);
-        return std::pair<Result<FeaturesHandle>, double>(
-            f ? Result<FeaturesHandle>(std::move(*f)) : std::unexpected(Prefixed("features: ", FromCalib(f.error()))),
-            std::chrono::duration<double>(SteadyClock::now() - t0).count());
-      }));
+      ring_features.push_back(detect_in_background(frame->grey));
     }
-    {
-      const auto t_wait = SteadyClock::now();
-      for (int i = 0; i < total; ++i) {
-        auto [f, seconds] = ring_features[i].get();
-        features_background_s += seconds;
-        if (!f) return abort(Prefixed(where + ": frame " + std::to_string(i) + ": ", f.error()));
-        input.frames[i].features = std::move(*f);
-      }
-      features_wait_s += since(t_wait);
+    for (int i = 0; i < total; ++i) {
+      auto f = await_features(ring_features[i]);
+      if (!f) return abort(Prefixed(where + ": frame " + std::to_string(i) + ": ", f.error()));
+      input.frames[i].features = std::move(*f);
     }
     input.tracks_out = std::make_shared<std::vector<calib::BundleObservation>>();
     // The solve runs on the background thread while the head makes the moves that do not depend
