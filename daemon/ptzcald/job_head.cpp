@@ -1,8 +1,11 @@
 #include "daemon/ptzcald/job_head.h"
 
+#include <algorithm>
 #include <cmath>
+#include <thread>
 
 #include "calib/bundle/head_estimation.h"
+#include "calib/imagecal/image_selfcal.h"
 
 namespace ptzcal::daemon {
 
@@ -46,6 +49,12 @@ std::expected<JobHead, std::string> EstimateJobHead(const std::vector<JobSetting
   o.bundle.zero_skew = true;
   o.bundle.loss = calib::BundleLoss::kHuber;
   o.bundle.loss_scale_px = 2.0;
+  // The tracks are image measurements, as in the settings' own solves: their tolerances (a cost
+  // change below 1e-10 of itself moves no parameter measurably) and every core.
+  const calib::selfcal::Options image = calib::ImageSolveOptions();
+  o.bundle.function_tolerance = image.function_tolerance;
+  o.bundle.parameter_tolerance = image.parameter_tolerance;
+  o.bundle.num_threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   o.head.initial.pan_scale = settings.front().calibration.pan_scale;
   o.head.initial.tilt_scale = settings.front().calibration.tilt_scale;
   o.head.pan_sigma_deg = pan_sigma_deg;

@@ -768,7 +768,8 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
                               << " tilt_scale " << head->head.geometry.tilt_scale << " tilt_offset "
                               << head->head.geometry.tilt_offset_deg << " collimation " << head->head.geometry.collimation_deg
                               << " trunnion " << head->head.geometry.trunnion_deg << " roll "
-                              << head->head.geometry.camera_roll_deg << " (noise " << head->pixel_noise_px << " px)";
+                              << head->head.geometry.camera_roll_deg << " (noise " << head->pixel_noise_px << " px, "
+                              << since(t_head) << " s)";
     } else {
       out.head_error = head.error();
       PTZCAL_LOG(kLog, kWarning) << "job " << request.id << ": no head estimate: " << head.error();
