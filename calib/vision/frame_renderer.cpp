@@ -477,8 +477,44 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
     return {};
   };
 
-  cv::Mat samples(sh, sw, CV_32F);
-  cv::Mat kind(sh, sw, CV_8U);  // 0 panorama, 1 plane, 2 mover, 3 flat sky
+  // The sample points of the pixel row being made (s rows), box-filtered into the pixel row as
+  // soon as its last sample row is done: a few kB instead of a full frame of sample points.
+  cv::Mat samples(s, sw, CV_32F);
+  cv::Mat kind(s, sw, CV_8U);  // 0 panorama, 1 plane, 2 mover, 3 flat sky
+  RenderedFrame frame;
+  cv::Mat radiance(size.height, size.width, CV_32F);
+  frame.mover_mask = cv::Mat(size.height, size.width, CV_8U, cv::Scalar(0));
+  const double inv = 1.0 / (s * s);
+  const bool any_movers = !movers.empty();  // else no sample is of kind 2 and the mask stays 0
+  auto filter_pixel_row = [&](int r) {
+    float* out = radiance.ptr<float>(r);
+    uint8_t* mask = frame.mover_mask.ptr<uint8_t>(r);
+    if (!any_movers) {
+      for (int c = 0; c < size.width; ++c) {
+        double sum = 0.0;
+        for (int a = 0; a < s; ++a) {
+          const float* srow = samples.ptr<float>(a) + c * s;
+          for (int b = 0; b < s; ++b) sum += srow[b];
+        }
+        out[c] = static_cast<float>(sum * inv);
+      }
+      return;
+    }
+    for (int c = 0; c < size.width; ++c) {
+      double sum = 0.0;
+      bool saw_mover = false;
+      for (int a = 0; a < s; ++a) {
+        const float* srow = samples.ptr<float>(a);
+        const uint8_t* krow = kind.ptr<uint8_t>(a);
+        for (int b = 0; b < s; ++b) {
+          sum += srow[c * s + b];
+          saw_mover = saw_mover || krow[c * s + b] == 2;
+        }
+      }
+      out[c] = static_cast<float>(sum * inv);
+      if (saw_mover) mask[c] = 255;
+    }
+  };
   const bool flat_sky = flat_sky_.enabled;
   const double sin_horizon = std::sin(flat_sky_.horizon_elevation_deg * kPi / 180.0);
   Rays row_a, row_b;
@@ -503,11 +539,11 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
                        pano_w, pano_fp.data());
     if (sky_sampler)
       for (size_t i = 0; i < pano_fp.size(); ++i) sky_fp_row[i] = SkyFootprint(pano_fp[i], s);
-    float* out = samples.ptr<float>(j);
-    uint8_t* kind_row = kind.ptr<uint8_t>(j);
+    float* out = samples.ptr<float>(j % s);
+    uint8_t* kind_row = kind.ptr<uint8_t>(j % s);
     if (panorama_only) {
-      // Every sample point shows the panorama: the row in one call.
-      std::fill(kind_row, kind_row + sw, uint8_t{0});
+      // Every sample point shows the panorama (kind 0, which the filter need not read without
+      // movers): the row in one call.
       if (sky_sampler) {
         sky_sampler->SampleRow(sw, pano_x_a.data(), pano_y_a.data(), sky_fp_row.data(), out);
       } else {
@@ -517,6 +553,7 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
       std::swap(row_a, row_b);
       std::swap(pano_x_a, pano_x_b);
       std::swap(pano_y_a, pano_y_b);
+      if (j % s == s - 1) filter_pixel_row(j / s);
       continue;
     }
     int num_sky_row = 0;
@@ -592,30 +629,9 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
     std::swap(row_a, row_b);
     std::swap(pano_x_a, pano_x_b);
     std::swap(pano_y_a, pano_y_b);
+    if (j % s == s - 1) filter_pixel_row(j / s);
   }
 
-  RenderedFrame frame;
-  cv::Mat radiance(size.height, size.width, CV_32F);
-  frame.mover_mask = cv::Mat(size.height, size.width, CV_8U, cv::Scalar(0));
-  const double inv = 1.0 / (s * s);
-  for (int r = 0; r < size.height; ++r) {
-    float* out = radiance.ptr<float>(r);
-    uint8_t* mask = frame.mover_mask.ptr<uint8_t>(r);
-    for (int c = 0; c < size.width; ++c) {
-      double sum = 0.0;
-      bool saw_mover = false;
-      for (int a = 0; a < s; ++a) {
-        const float* srow = samples.ptr<float>(r * s + a);
-        const uint8_t* krow = kind.ptr<uint8_t>(r * s + a);
-        for (int b = 0; b < s; ++b) {
-          sum += srow[c * s + b];
-          saw_mover = saw_mover || krow[c * s + b] == 2;
-        }
-      }
-      out[c] = static_cast<float>(sum * inv);
-      if (saw_mover) mask[c] = 255;
-    }
-  }
 
   if (spec.exposure_ev != 0.0 || spec.vignetting != 0.0) {
     constexpr double kGamma = 2.2;

@@ -471,21 +471,25 @@ inline ProceduralSky::Sampler::TexelSpot ProceduralSky::Sampler::Spot(double x, 
   ay = row < 0.0 || row >= height - 1.0 ? 0.0 : ay;
   row = row < 0.0 ? 0.0 : row;
   row = row >= height - 1.0 ? height - 1.0 : row;
-  return {col, row, static_cast<float>(ax), static_cast<float>(ay)};
+  // The tile and the texel's place in it (apron included), all integral and exact in double.
+  constexpr double kInvTile = 1.0 / kTileSize;
+  const double tile_x = FloorSmall(col * kInvTile), tile_y = FloorSmall(row * kInvTile);
+  const double offset = (row - tile_y * kTileSize + 1.0) * kStride + (col - tile_x * kTileSize + 1.0);
+  return {tile_x, tile_y, offset, static_cast<float>(ax), static_cast<float>(ay)};
 }
 
 // SampleLevel's bilinear read at a spot found by Spot.
 inline float ProceduralSky::Sampler::Bilinear(int level, const TexelSpot& spot) {
-  const int i0 = static_cast<int>(spot.col), j0 = static_cast<int>(spot.row);
-  const int tx = i0 / kTileSize, ty = j0 / kTileSize;
-  const float* r0 = TexelsAt(level, tx, ty) + ((j0 - ty * kTileSize + 1) * kStride + (i0 - tx * kTileSize + 1));
+  const float* r0 = TexelsAt(level, static_cast<int>(spot.tile_x), static_cast<int>(spot.tile_y)) +
+                    static_cast<int>(spot.offset);
   const float* r1 = r0 + kStride;
   const float top = r0[0] + spot.ax * (r0[1] - r0[0]);
   const float bottom = r1[0] + spot.ax * (r1[1] - r1[0]);
   return top + spot.ay * (bottom - top);
 }
 
-void ProceduralSky::Sampler::SampleRow(int n, const double* x, const double* y, const double* footprint, float* out) {
+PTZCAL_RENDER_ROW_LOOP void ProceduralSky::Sampler::SampleRow(int n, const double* x, const double* y, const double* footprint,
+                                                                 float* out) {
   if (n <= 0) return;
   const size_t count = static_cast<size_t>(n);
   row_level_.resize(count);
@@ -499,16 +503,17 @@ void ProceduralSky::Sampler::SampleRow(int n, const double* x, const double* y, 
     spots_[2 * i] = Spot(x[i], y[i], scale);
     spots_[2 * i + 1] = Spot(x[i], y[i], 0.5 * scale);
   }
+  // The reads, one level at a time (each loop mostly stays in one tile), then the blend. Where
+  // the coarser level is not read (t = 0, always so at l0 = kFinest since lod <= kFinest) b = a,
+  // and the blend gives a exactly, as Sample's early return does.
+  fine_.resize(count);
+  coarse_.resize(count);
+  for (size_t i = 0; i < count; ++i) fine_[i] = Bilinear(kFinest - row_level_[i], spots_[2 * i]);
+  for (size_t i = 0; i < count; ++i)
+    coarse_[i] = row_weight_[i] > 0.0 ? Bilinear(kFinest - row_level_[i] - 1, spots_[2 * i + 1]) : fine_[i];
   for (size_t i = 0; i < count; ++i) {
-    const int l0 = row_level_[i];
     const double t = row_weight_[i];
-    const float a = Bilinear(kFinest - l0, spots_[2 * i]);
-    if (l0 >= kFinest || t <= 0.0) {
-      out[i] = a;
-      continue;
-    }
-    const float b = Bilinear(kFinest - l0 - 1, spots_[2 * i + 1]);
-    out[i] = static_cast<float>((1.0 - t) * a + t * b);
+    out[i] = static_cast<float>((1.0 - t) * fine_[i] + t * coarse_[i]);
   }
 }
 

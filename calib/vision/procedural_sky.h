@@ -60,7 +60,7 @@ class ProceduralSky {
 
    private:
     struct TexelSpot {
-      double col, row;  // integral
+      double tile_x, tile_y, offset;  // integral: the tile and the texel's index in it
       float ax, ay;
     };
     static TexelSpot Spot(double x, double y, double scale);
@@ -71,6 +71,7 @@ class ProceduralSky {
     std::vector<int> row_level_;
     std::vector<double> row_weight_;
     std::vector<TexelSpot> spots_;  // per point: on the finer level, then on the coarser
+    std::vector<float> fine_, coarse_;  // per point: the values read on the two levels
     const ProceduralSky& sky_;
     // The tile used last on each level (neighbouring samples mostly share it).
     uint64_t memo_key_[kNumLevels] = {};
