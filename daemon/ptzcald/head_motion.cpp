@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <string>
 
 namespace ptzcal::daemon {
 
@@ -74,6 +75,16 @@ void SettleTracker::Update(const drivers::PtzPosition& p, int64_t now_ms) {
   // Compared with the first reading of the still period, so a slow creep cannot hide in the
   // tolerance step by step.
   if (!same) anchor_ = p;
+}
+
+drivers::Result<drivers::Frame> GrabFrameTakenAfter(drivers::FrameSource& frames, int64_t not_before_ns, int timeout_ms) {
+  for (int k = 0; k < kMaxGrabsForAFreshFrame; ++k) {
+    auto frame = frames.Grab(timeout_ms);
+    if (!frame || frame->timestamp_ns >= not_before_ns) return frame;
+  }
+  return drivers::MakeError(drivers::Errc::kTimeout, std::to_string(kMaxGrabsForAFreshFrame) +
+                                                         " frames in a row were taken before the head had settled "
+                                                         "(their timestamps precede it)");
 }
 
 }  // namespace ptzcal::daemon

@@ -9,12 +9,15 @@
 //  - Settling. A head's "idle" (completion message, status bit) can come before the reported
 //    position stops changing (encoders that lag the motion, mechanics that ring). A position is
 //    used only once it has held still, within half an encoder step, for `settle_interval_ms`.
+//  - A frame of the settled head. A frame counts only if its timestamp is at or after the moment
+//    the position was found settled; older ones, queued while the head moved, are dropped.
 #pragma once
 
 #include <cstdint>
 #include <optional>
 
 #include "daemon/core/config.h"
+#include "drivers/frame_source.h"
 #include "drivers/ptz_driver.h"
 
 namespace ptzcal::daemon {
@@ -58,5 +61,15 @@ class SettleTracker {
   int64_t since_ms_ = 0;
   bool settled_ = false;
 };
+
+// On the device thread: the first frame whose timestamp (CLOCK_MONOTONIC) is at or after
+// not_before_ns, grabbing at most kMaxGrabsForAFreshFrame frames (each within timeout_ms). The
+// settle rule already asks settle_interval_ms of stillness before that moment, which covers the
+// exposure and a source's delivery delay up to that long; older frames (a V4L2 queue holds
+// several) were taken while the head could still move. A source that captures on request (the
+// mock) gives a fresh frame at once, so no frame is grabbed only to be thrown away. Errors: the
+// source's own, or kTimeout when every frame grabbed was older.
+inline constexpr int kMaxGrabsForAFreshFrame = 6;
+drivers::Result<drivers::Frame> GrabFrameTakenAfter(drivers::FrameSource& frames, int64_t not_before_ns, int timeout_ms);
 
 }  // namespace ptzcal::daemon

@@ -23,12 +23,6 @@ PTZCAL_LOG_CATEGORY(kLog, "Recalibration");
 
 constexpr int kDeviceCallTimeoutMs = 5000;  // a single driver interaction, bounded by the driver too
 constexpr int kFirstGrabExtraMs = 30000;    // a frame source loading its module on the first grab
-// A frame counts only if it was taken once the position had settled (its timestamp at or after
-// that moment; the settle rule already asks settle_interval_ms of stillness before it, which
-// covers the exposure and a source's delivery delay up to that long). Older frames, still queued
-// from while the head moved (a V4L2 queue holds several), are dropped, up to this many grabs.
-constexpr int kMaxGrabsForAFreshFrame = 6;
-
 int64_t MonotonicNowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
@@ -337,14 +331,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     const int64_t not_before_ns = settled_at_ns;
     auto f = Await(worker.Call([timeout, not_before_ns](Devices& d) -> drivers::Result<drivers::Frame> {
                      if (!d.frames) return drivers::MakeError(drivers::Errc::kNotOpen, "no frame source");
-                     for (int k = 0; k < kMaxGrabsForAFreshFrame; ++k) {
-                       auto frame = d.frames->Grab(timeout);
-                       if (!frame || frame->timestamp_ns >= not_before_ns) return frame;
-                     }
-                     return drivers::MakeError(drivers::Errc::kTimeout,
-                                               std::to_string(kMaxGrabsForAFreshFrame) +
-                                                   " frames in a row were taken before the head had settled "
-                                                   "(their timestamps precede it)");
+                     return GrabFrameTakenAfter(*d.frames, not_before_ns, timeout);
                    }),
                    timeout * kMaxGrabsForAFreshFrame + kDeviceCallTimeoutMs + (first_grab ? kFirstGrabExtraMs : 0));
     first_grab = false;

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <string>
+#include <vector>
+
 #include "drivers/common/clock.h"
 #include "drivers/mock/mock_ptz.h"
 
@@ -126,6 +129,68 @@ TEST(SettleTracker, ACreepWithinTheToleranceStepByStepStillRestarts) {
     t.Update(p, now);
   }
   EXPECT_FALSE(t.Settled());
+}
+
+// A frame source that hands out frames stamped as scripted (a queue of frames taken while the
+// head moved, then fresh ones), or an error.
+class StampedFrames final : public drivers::FrameSource {
+ public:
+  explicit StampedFrames(std::vector<int64_t> stamps_ns) : stamps_(std::move(stamps_ns)) {}
+  std::string Name() const override { return "stamped"; }
+  drivers::Result<void> Open() override { return {}; }
+  void Close() override {}
+  bool IsOpen() const override { return true; }
+  drivers::Result<void> Start() override { return {}; }
+  drivers::Result<void> Stop() override { return {}; }
+  drivers::Result<drivers::Frame> Grab(int) override {
+    if (next_ >= stamps_.size()) return drivers::MakeError(drivers::Errc::kDeviceGone, "unplugged");
+    drivers::Frame f;
+    f.sequence = next_;
+    f.timestamp_ns = stamps_[next_++];
+    f.grey = drivers::Image::Make(4, 4, 1);
+    return f;
+  }
+  int Width() const override { return 4; }
+  int Height() const override { return 4; }
+  drivers::FrameSourceStats Stats() const override { return {}; }
+  size_t grabs() const { return next_; }
+
+ private:
+  std::vector<int64_t> stamps_;
+  size_t next_ = 0;
+};
+
+TEST(GrabFrameTakenAfter, TheFirstFrameAtOrAfterTheSettleMomentIsUsedAtOnce) {
+  StampedFrames source({1000, 2000});
+  auto f = GrabFrameTakenAfter(source, 1000, 100);
+  ASSERT_TRUE(f.has_value());
+  EXPECT_EQ(f->sequence, 0u);  // stamped exactly then: fresh, and nothing thrown away
+  EXPECT_EQ(source.grabs(), 1u);
+}
+
+TEST(GrabFrameTakenAfter, FramesQueuedWhileTheHeadMovedAreDropped) {
+  StampedFrames source({100, 200, 300, 5000, 6000});
+  auto f = GrabFrameTakenAfter(source, 4000, 100);
+  ASSERT_TRUE(f.has_value());
+  EXPECT_EQ(f->sequence, 3u);
+  EXPECT_EQ(f->timestamp_ns, 5000);
+}
+
+TEST(GrabFrameTakenAfter, OnlyStaleFramesIsATimeoutThatSaysSo) {
+  std::vector<int64_t> stale(kMaxGrabsForAFreshFrame + 2, 10);
+  StampedFrames source(stale);
+  auto f = GrabFrameTakenAfter(source, 4000, 100);
+  ASSERT_FALSE(f.has_value());
+  EXPECT_EQ(f.error().code, drivers::Errc::kTimeout);
+  EXPECT_NE(f.error().message.find("before the head had settled"), std::string::npos) << f.error().message;
+  EXPECT_EQ(source.grabs(), static_cast<size_t>(kMaxGrabsForAFreshFrame));  // bounded
+}
+
+TEST(GrabFrameTakenAfter, TheSourcesErrorPassesThrough) {
+  StampedFrames source({10});
+  auto f = GrabFrameTakenAfter(source, 4000, 100);  // one stale frame, then unplugged
+  ASSERT_FALSE(f.has_value());
+  EXPECT_EQ(f.error().code, drivers::Errc::kDeviceGone);
 }
 
 }  // namespace
