@@ -11,12 +11,17 @@
 #include <numbers>
 #include <optional>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "calib/vision/render_math.h"
 #include "calib/vision/undistort.h"
 
 namespace ptzcal::calib::vision {
 namespace {
+
+// A band of rows rendered on a thread of its own is at least this tall.
+constexpr int kMinBandRows = 32;
 
 constexpr double kPi = std::numbers::pi;
 
@@ -380,6 +385,7 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
     return MakeError(Errc::kInvalidArgument, "image size must be in [8, 8192] on each side");
   if (spec.supersample < 1 || spec.supersample > 8)
     return MakeError(Errc::kInvalidArgument, "supersample must be in 1..8");
+  if (spec.threads < 0 || spec.threads > 256) return MakeError(Errc::kInvalidArgument, "threads must be in 0..256");
   const Intrinsics& k = spec.intrinsics;
   if (!k.IsFinite() || !spec.centre_offset_m.allFinite() || !std::isfinite(spec.noise_sigma) ||
       !std::isfinite(spec.angles.pan_deg) || !std::isfinite(spec.angles.tilt_deg) ||
@@ -422,8 +428,6 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
   const int sh = size.height * s;
   const double pano_w = sky_ ? ProceduralSky::FinestWidth() : panorama_.levels[0].cols;
   const double pano_h = sky_ ? 0.5 * ProceduralSky::FinestWidth() : panorama_.levels[0].rows;
-  std::optional<ProceduralSky::Sampler> sky_sampler;
-  if (sky_) sky_sampler.emplace(*sky_);
 
   // Rays of one row of sample points, one more than the row, for footprints; unit vectors, as
   // three arrays so that the loops over them vectorise.
@@ -479,14 +483,12 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
 
   // The sample points of the pixel row being made (s rows), box-filtered into the pixel row as
   // soon as its last sample row is done: a few kB instead of a full frame of sample points.
-  cv::Mat samples(s, sw, CV_32F);
-  cv::Mat kind(s, sw, CV_8U);  // 0 panorama, 1 plane, 2 mover, 3 flat sky
   RenderedFrame frame;
   cv::Mat radiance(size.height, size.width, CV_32F);
   frame.mover_mask = cv::Mat(size.height, size.width, CV_8U, cv::Scalar(0));
   const double inv = 1.0 / (s * s);
   const bool any_movers = !movers.empty();  // else no sample is of kind 2 and the mask stays 0
-  auto filter_pixel_row = [&](int r) {
+  auto filter_pixel_row = [&](int r, const cv::Mat& samples, const cv::Mat& kind) {
     float* out = radiance.ptr<float>(r);
     uint8_t* mask = frame.mover_mask.ptr<uint8_t>(r);
     if (!any_movers) {
@@ -517,119 +519,152 @@ Result<RenderedFrame> FrameRenderer::Render(const FrameSpec& spec) const {
   };
   const bool flat_sky = flat_sky_.enabled;
   const double sin_horizon = std::sin(flat_sky_.horizon_elevation_deg * kPi / 180.0);
-  Rays row_a, row_b;
-  if (auto ok = compute_row(0, &row_a); !ok) return std::unexpected(ok.error());
-  std::vector<double> pano_x_a(static_cast<size_t>(sw) + 1), pano_y_a(pano_x_a.size());
-  std::vector<double> pano_x_b(pano_x_a.size()), pano_y_b(pano_x_a.size());
-  PanoramaCoords(row_a.x.size(), row_a.x.data(), row_a.y.data(), row_a.z.data(), pano_w, pano_h, pano_x_a.data(),
-                 pano_y_a.data());
-  std::vector<double> pano_fp(static_cast<size_t>(sw)), sky_fp_row(sky_sampler ? pano_fp.size() : 0);
-  const bool panorama_only = planes_.empty() && movers.empty() && !flat_sky;
-  std::vector<int> sky_index(sky_sampler ? static_cast<size_t>(sw) : 0);
-  std::vector<double> sky_x(sky_index.size()), sky_y(sky_index.size()), sky_fp(sky_index.size());
-  std::vector<float> sky_value(sky_index.size());
-  long num_mover = 0;
-  long num_plane = 0;
-  long num_sky = 0;
-  for (int j = 0; j < sh; ++j) {
-    if (auto ok = compute_row(j + 1, &row_b); !ok) return std::unexpected(ok.error());
-    PanoramaCoords(row_b.x.size(), row_b.x.data(), row_b.y.data(), row_b.z.data(), pano_w, pano_h, pano_x_b.data(),
-                   pano_y_b.data());
-    PanoramaFootprints(static_cast<size_t>(sw), pano_x_a.data(), pano_y_a.data(), pano_x_b.data(), pano_y_b.data(),
-                       pano_w, pano_fp.data());
-    if (sky_sampler)
-      for (size_t i = 0; i < pano_fp.size(); ++i) sky_fp_row[i] = SkyFootprint(pano_fp[i], s);
-    float* out = samples.ptr<float>(j % s);
-    uint8_t* kind_row = kind.ptr<uint8_t>(j % s);
-    if (panorama_only) {
-      // Every sample point shows the panorama (kind 0, which the filter need not read without
-      // movers): the row in one call.
-      if (sky_sampler) {
-        sky_sampler->SampleRow(sw, pano_x_a.data(), pano_y_a.data(), sky_fp_row.data(), out);
-      } else {
-        for (size_t i = 0; i < static_cast<size_t>(sw); ++i)
-          out[i] = SampleFootprint(panorama_, pano_x_a[i], pano_y_a[i], pano_fp[i]);
+  // Bands of pixel rows rendered concurrently, each with its own sample rows, sky sampler and
+  // counts: every pixel is computed exactly as by one band (a row's footprints use the next
+  // sample row, which the band computes too), so the frame does not depend on the split.
+  struct BandCounts {
+    long mover = 0, plane = 0, sky = 0;
+  };
+  auto render_band = [&](int j_begin, int j_end, BandCounts* counts) -> Result<void> {
+    std::optional<ProceduralSky::Sampler> sky_sampler;
+    if (sky_) sky_sampler.emplace(*sky_);
+    Rays row_a, row_b;
+    if (auto ok = compute_row(j_begin, &row_a); !ok) return std::unexpected(ok.error());
+    std::vector<double> pano_x_a(static_cast<size_t>(sw) + 1), pano_y_a(pano_x_a.size());
+    std::vector<double> pano_x_b(pano_x_a.size()), pano_y_b(pano_x_a.size());
+    PanoramaCoords(row_a.x.size(), row_a.x.data(), row_a.y.data(), row_a.z.data(), pano_w, pano_h, pano_x_a.data(),
+                   pano_y_a.data());
+    std::vector<double> pano_fp(static_cast<size_t>(sw)), sky_fp_row(sky_sampler ? pano_fp.size() : 0);
+    const bool panorama_only = planes_.empty() && movers.empty() && !flat_sky;
+    std::vector<int> sky_index(sky_sampler ? static_cast<size_t>(sw) : 0);
+    std::vector<double> sky_x(sky_index.size()), sky_y(sky_index.size()), sky_fp(sky_index.size());
+    std::vector<float> sky_value(sky_index.size());
+    cv::Mat samples(s, sw, CV_32F);
+    cv::Mat kind(s, sw, CV_8U);  // 0 panorama, 1 plane, 2 mover, 3 flat sky
+    long& num_mover = counts->mover;
+    long& num_plane = counts->plane;
+    long& num_sky = counts->sky;
+    for (int j = j_begin; j < j_end; ++j) {
+      if (auto ok = compute_row(j + 1, &row_b); !ok) return std::unexpected(ok.error());
+      PanoramaCoords(row_b.x.size(), row_b.x.data(), row_b.y.data(), row_b.z.data(), pano_w, pano_h, pano_x_b.data(),
+                     pano_y_b.data());
+      PanoramaFootprints(static_cast<size_t>(sw), pano_x_a.data(), pano_y_a.data(), pano_x_b.data(), pano_y_b.data(),
+                         pano_w, pano_fp.data());
+      if (sky_sampler)
+        for (size_t i = 0; i < pano_fp.size(); ++i) sky_fp_row[i] = SkyFootprint(pano_fp[i], s);
+      float* out = samples.ptr<float>(j % s);
+      uint8_t* kind_row = kind.ptr<uint8_t>(j % s);
+      if (panorama_only) {
+        // Every sample point shows the panorama (kind 0, which the filter need not read without
+        // movers): the row in one call.
+        if (sky_sampler) {
+          sky_sampler->SampleRow(sw, pano_x_a.data(), pano_y_a.data(), sky_fp_row.data(), out);
+        } else {
+          for (size_t i = 0; i < static_cast<size_t>(sw); ++i)
+            out[i] = SampleFootprint(panorama_, pano_x_a[i], pano_y_a[i], pano_fp[i]);
+        }
+        std::swap(row_a, row_b);
+        std::swap(pano_x_a, pano_x_b);
+        std::swap(pano_y_a, pano_y_b);
+        if (j % s == s - 1) filter_pixel_row(j / s, samples, kind);
+        continue;
+      }
+      int num_sky_row = 0;
+      for (int i = 0; i < sw; ++i) {
+        const size_t ii = static_cast<size_t>(i);
+        const Eigen::Vector3d d = row_a[ii];
+        const Eigen::Vector3d d_right = row_a[ii + 1];
+        const Eigen::Vector3d d_down = row_b[ii];
+        // Nearest plane first: planes are the only surfaces at finite depth.
+        const PlaneData* best_plane = nullptr;
+        PlaneHit best_hit{std::numeric_limits<double>::infinity(), 0, 0, false};
+        for (const PlaneData& pd : planes_) {
+          const auto hit = IntersectPlane(pd, origin, d);
+          if (hit && hit->inside && hit->t < best_hit.t) {
+            best_hit = *hit;
+            best_plane = &pd;
+          }
+        }
+        if (best_plane != nullptr) {
+          const auto hr = IntersectPlane(*best_plane, origin, d_right);
+          const auto hd = IntersectPlane(*best_plane, origin, d_down);
+          double fp = 1.0;
+          if (hr && hd) fp = Footprint(best_hit.tx, best_hit.ty, hr->tx, hr->ty, hd->tx, hd->ty, 0.0);
+          out[i] = SampleFootprint(best_plane->texture, best_hit.tx, best_hit.ty, fp);
+          kind_row[i] = 1;
+          ++num_plane;
+          continue;
+        }
+        const MoverFrame* mover = nullptr;
+        for (const MoverFrame& m : movers)
+          if (d.dot(m.centre) > m.cos_radius) {
+            mover = &m;
+            break;
+          }
+        if (mover != nullptr) {
+          double x, y, xr, yr, xd, yd;
+          MoverCoords(*mover, d, &x, &y);
+          MoverCoords(*mover, d_right, &xr, &yr);
+          MoverCoords(*mover, d_down, &xd, &yd);
+          out[i] = SampleFootprint(mover->data->texture, x, y, Footprint(x, y, xr, yr, xd, yd, 0.0));
+          kind_row[i] = 2;
+          ++num_mover;
+          continue;
+        }
+        if (flat_sky) {
+          const double sin_elevation = -d.y();  // d is unit
+          if (sin_elevation > sin_horizon) {
+            // Linear in the sine of the elevation from the horizon to the zenith: smooth, no texture.
+            const double t = (sin_elevation - sin_horizon) / std::max(1e-9, 1.0 - sin_horizon);
+            out[i] = static_cast<float>((1.0 - t) * flat_sky_.grey_at_horizon + t * flat_sky_.grey_at_zenith);
+            kind_row[i] = 3;
+            ++num_sky;
+            continue;
+          }
+        }
+        const double fp = pano_fp[ii];
+        kind_row[i] = 0;
+        if (sky_sampler) {
+          // Gathered and sampled with the rest of the row's panorama samples below.
+          sky_index[static_cast<size_t>(num_sky_row)] = i;
+          sky_x[static_cast<size_t>(num_sky_row)] = pano_x_a[ii];
+          sky_y[static_cast<size_t>(num_sky_row)] = pano_y_a[ii];
+          sky_fp[static_cast<size_t>(num_sky_row)] = sky_fp_row[ii];
+          ++num_sky_row;
+        } else {
+          out[i] = SampleFootprint(panorama_, pano_x_a[ii], pano_y_a[ii], fp);
+        }
+      }
+      if (num_sky_row > 0) {
+        sky_sampler->SampleRow(num_sky_row, sky_x.data(), sky_y.data(), sky_fp.data(), sky_value.data());
+        for (int n = 0; n < num_sky_row; ++n) out[sky_index[static_cast<size_t>(n)]] = sky_value[static_cast<size_t>(n)];
       }
       std::swap(row_a, row_b);
       std::swap(pano_x_a, pano_x_b);
       std::swap(pano_y_a, pano_y_b);
-      if (j % s == s - 1) filter_pixel_row(j / s);
-      continue;
+      if (j % s == s - 1) filter_pixel_row(j / s, samples, kind);
     }
-    int num_sky_row = 0;
-    for (int i = 0; i < sw; ++i) {
-      const size_t ii = static_cast<size_t>(i);
-      const Eigen::Vector3d d = row_a[ii];
-      const Eigen::Vector3d d_right = row_a[ii + 1];
-      const Eigen::Vector3d d_down = row_b[ii];
-      // Nearest plane first: planes are the only surfaces at finite depth.
-      const PlaneData* best_plane = nullptr;
-      PlaneHit best_hit{std::numeric_limits<double>::infinity(), 0, 0, false};
-      for (const PlaneData& pd : planes_) {
-        const auto hit = IntersectPlane(pd, origin, d);
-        if (hit && hit->inside && hit->t < best_hit.t) {
-          best_hit = *hit;
-          best_plane = &pd;
-        }
-      }
-      if (best_plane != nullptr) {
-        const auto hr = IntersectPlane(*best_plane, origin, d_right);
-        const auto hd = IntersectPlane(*best_plane, origin, d_down);
-        double fp = 1.0;
-        if (hr && hd) fp = Footprint(best_hit.tx, best_hit.ty, hr->tx, hr->ty, hd->tx, hd->ty, 0.0);
-        out[i] = SampleFootprint(best_plane->texture, best_hit.tx, best_hit.ty, fp);
-        kind_row[i] = 1;
-        ++num_plane;
-        continue;
-      }
-      const MoverFrame* mover = nullptr;
-      for (const MoverFrame& m : movers)
-        if (d.dot(m.centre) > m.cos_radius) {
-          mover = &m;
-          break;
-        }
-      if (mover != nullptr) {
-        double x, y, xr, yr, xd, yd;
-        MoverCoords(*mover, d, &x, &y);
-        MoverCoords(*mover, d_right, &xr, &yr);
-        MoverCoords(*mover, d_down, &xd, &yd);
-        out[i] = SampleFootprint(mover->data->texture, x, y, Footprint(x, y, xr, yr, xd, yd, 0.0));
-        kind_row[i] = 2;
-        ++num_mover;
-        continue;
-      }
-      if (flat_sky) {
-        const double sin_elevation = -d.y();  // d is unit
-        if (sin_elevation > sin_horizon) {
-          // Linear in the sine of the elevation from the horizon to the zenith: smooth, no texture.
-          const double t = (sin_elevation - sin_horizon) / std::max(1e-9, 1.0 - sin_horizon);
-          out[i] = static_cast<float>((1.0 - t) * flat_sky_.grey_at_horizon + t * flat_sky_.grey_at_zenith);
-          kind_row[i] = 3;
-          ++num_sky;
-          continue;
-        }
-      }
-      const double fp = pano_fp[ii];
-      kind_row[i] = 0;
-      if (sky_sampler) {
-        // Gathered and sampled with the rest of the row's panorama samples below.
-        sky_index[static_cast<size_t>(num_sky_row)] = i;
-        sky_x[static_cast<size_t>(num_sky_row)] = pano_x_a[ii];
-        sky_y[static_cast<size_t>(num_sky_row)] = pano_y_a[ii];
-        sky_fp[static_cast<size_t>(num_sky_row)] = sky_fp_row[ii];
-        ++num_sky_row;
-      } else {
-        out[i] = SampleFootprint(panorama_, pano_x_a[ii], pano_y_a[ii], fp);
-      }
-    }
-    if (num_sky_row > 0) {
-      sky_sampler->SampleRow(num_sky_row, sky_x.data(), sky_y.data(), sky_fp.data(), sky_value.data());
-      for (int n = 0; n < num_sky_row; ++n) out[sky_index[static_cast<size_t>(n)]] = sky_value[static_cast<size_t>(n)];
-    }
-    std::swap(row_a, row_b);
-    std::swap(pano_x_a, pano_x_b);
-    std::swap(pano_y_a, pano_y_b);
-    if (j % s == s - 1) filter_pixel_row(j / s);
+    return {};
+  };
+  const int bands = std::clamp(spec.threads > 0 ? spec.threads : static_cast<int>(std::thread::hardware_concurrency()), 1,
+                               std::max(1, size.height / kMinBandRows));
+  std::vector<BandCounts> counts(static_cast<size_t>(bands));
+  std::vector<Result<void>> band_ok(static_cast<size_t>(bands));
+  {
+    std::vector<std::jthread> workers;
+    for (int b = 1; b < bands; ++b)
+      workers.emplace_back([&, b] {
+        band_ok[b] = render_band(size.height * b / bands * s, size.height * (b + 1) / bands * s, &counts[b]);
+      });
+    band_ok[0] = render_band(0, size.height / bands * s, &counts[0]);
+  }
+  for (const Result<void>& ok : band_ok)
+    if (!ok) return std::unexpected(ok.error());
+  long num_mover = 0, num_plane = 0, num_sky = 0;
+  for (const BandCounts& c : counts) {
+    num_mover += c.mover;
+    num_plane += c.plane;
+    num_sky += c.sky;
   }
 
 

@@ -104,6 +104,9 @@ struct FrameSpec {
   // The camera centre in the head's own (camera) axes, metres: C = ref_from_cam * offset.
   Eigen::Vector3d centre_offset_m = Eigen::Vector3d::Zero();
   int supersample = 2;             // sample points per pixel along each axis, 1..8
+  // Bands of pixel rows rendered at once (at least 32 rows each); 0: one per core. The frame is
+  // the same whatever the number.
+  int threads = 0;
   double noise_sigma = 0.0;        // Gaussian sensor noise, grey levels (added before rounding)
   uint64_t noise_seed = 0;         // noise stream: mixed with frame_index
   int jpeg_quality = 0;            // 0: none; 1..100: encode and decode the frame as JPEG
@@ -160,7 +163,8 @@ class FrameRenderer {
   // outside (0, pi/2) or a zero direction, a texture that is not 8-bit), kNonFinite.
   static Result<FrameRenderer> Create(const SceneOptions& options);
 
-  // Errors: kInvalidArgument (size not in [8, 8192], supersample not in 1..8, fx or fy <= 0,
+  // Errors: kInvalidArgument (size not in [8, 8192], supersample not in 1..8, threads not in
+  // 0..256, fx or fy <= 0,
   // noise < 0, jpeg_quality outside 0..100, exposure_ev outside [-10, 10], vignetting outside
   // [0, 1)), kNonFinite, kNotInvertible (the distortion model
   // folds over within the image), and whatever RadialUndistorter reports.

@@ -374,6 +374,56 @@ TEST(VisionRendererMovers, MoveWithTheFrameIndex) {
   EXPECT_EQ(cv::norm(diff, cv::NORM_INF), 0.0);
 }
 
+// Rows rendered in bands on several threads give the frame one band gives, bit for bit, with
+// every kind of surface in view (panorama, a plane at depth, a mover, the flat sky) and
+// distortion, and the same ground truth.
+TEST(VisionRendererBands, TheFrameDoesNotDependOnTheNumberOfThreads) {
+  SceneOptions so;
+  so.panorama_width = 1024;
+  MovingObject m;
+  m.direction = Eigen::Vector3d(-0.1, 0.05, 1.0);
+  m.radius_rad = 0.06;
+  so.movers.push_back(m);
+  TexturedPlane plane;
+  plane.centre_m = Eigen::Vector3d(0.3, 0.2, 3.0);
+  plane.half_width_m = 0.4;
+  plane.half_height_m = 0.3;
+  so.planes.push_back(plane);
+  so.flat_sky.enabled = true;
+  so.flat_sky.horizon_elevation_deg = 8.0;
+  auto r = FrameRenderer::Create(so);
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  FrameSpec spec;
+  spec.image_size = {320, 203};  // rows that do not split evenly
+  spec.intrinsics = Intrinsics::SquarePixels(300.0, 161.0, 99.0);
+  spec.distortion = Distortion::Identity(DistortionModel::kPoly);
+  spec.distortion.coeffs[0] = -0.1;
+  spec.angles = {3.0, -2.0, 0.5};
+  spec.centre_offset_m = Eigen::Vector3d(0.02, 0.0, 0.03);
+  spec.noise_sigma = 1.0;
+  spec.noise_seed = 3;
+  spec.keep_radiance = true;
+  spec.threads = 1;
+  auto one = r->Render(spec);
+  ASSERT_TRUE(one.has_value()) << one.error().message;
+  EXPECT_GT(one->truth.mover_fraction, 0.005);
+  EXPECT_GT(one->truth.plane_fraction, 0.005);
+  EXPECT_GT(one->truth.sky_fraction, 0.005);
+  for (int threads : {2, 3, 6}) {
+    spec.threads = threads;
+    auto many = r->Render(spec);
+    ASSERT_TRUE(many.has_value()) << many.error().message;
+    EXPECT_EQ(cv::norm(one->radiance, many->radiance, cv::NORM_INF), 0.0) << threads;
+    EXPECT_EQ(cv::norm(one->grey, many->grey, cv::NORM_INF), 0.0) << threads;
+    EXPECT_EQ(cv::norm(one->mover_mask, many->mover_mask, cv::NORM_INF), 0.0) << threads;
+    EXPECT_EQ(one->truth.mover_fraction, many->truth.mover_fraction) << threads;
+    EXPECT_EQ(one->truth.plane_fraction, many->truth.plane_fraction) << threads;
+    EXPECT_EQ(one->truth.sky_fraction, many->truth.sky_fraction) << threads;
+  }
+  spec.threads = -1;
+  EXPECT_FALSE(r->Render(spec).has_value());
+}
+
 // Planes at finite depth: with the camera centre on the rotation axes they obey the infinite
 // homography like the panorama; with an offset centre they show parallax, and obey the
 // homography their plane induces instead.
