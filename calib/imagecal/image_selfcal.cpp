@@ -116,25 +116,10 @@ struct PairContext {
 // from them, then every feature guided by it; the full brute-force match when the coarse stage
 // finds no usable homography, so that a bad pair gets its verdict from all the evidence.
 Result<std::vector<vision::Match>> MatchPair(const PairContext& c, int a, int b) {
-  const auto& fa = c.features[a];
-  const auto& fb = c.features[b];
   const ImageSelfCalOptions& o = c.options;
-  if (!c.coarse.empty() && fa.points.size() > static_cast<size_t>(o.coarse_features) / 2 &&
-      fb.points.size() > static_cast<size_t>(o.coarse_features) / 2) {
-    auto m = vision::MatchFeatures(c.coarse[a], c.coarse[b], o.match);
-    if (!m) return std::unexpected(m.error());
-    const auto rows = vision::MatchRows(c.coarse[a], c.coarse[b], *m);
-    if (rows.size() >= 4) {
-      auto h = vision::EstimateRobustHomography(rows, c.robust);
-      if (!h) return std::unexpected(h.error());
-      if (h->IsUsable()) {
-        // Never narrower than what the final robust fit would accept as an inlier.
-        const double radius = std::max(o.guided_radius_px, 2.0 * c.robust.lmeds_reject_factor * h->median_error_px);
-        return vision::MatchFeaturesGuided(fa, fb, h->h_1_from_0, radius, o.match);
-      }
-    }
-  }
-  return vision::MatchFeatures(fa, fb, o.match);
+  if (c.coarse.empty()) return vision::MatchFeatures(c.features[a], c.features[b], o.match);
+  return vision::MatchTwoStage(c.features[a], c.features[b], c.coarse[a], c.coarse[b], o.coarse_features,
+                               o.guided_radius_px, o.match, c.robust);
 }
 
 // A moving object seen in both frames is a second, coherent homography: a registration whose

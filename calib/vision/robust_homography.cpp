@@ -312,9 +312,32 @@ Result<RobustHomography> EstimateRobustHomography(std::span<const Eigen::Vector4
   return o.method == RobustMethod::kLmeds ? Lmeds(pairs, o) : Magsac(pairs, o);
 }
 
-Result<PairRegistration> RegisterPair(const Features& f0, const Features& f1,
-                                      const MatchOptions& match_options,
-                                      const RobustHomographyOptions& options) {
+Result<std::vector<Match>> MatchTwoStage(const Features& f0, const Features& f1, const Features& coarse0,
+                                         const Features& coarse1, int coarse_features, double guided_radius_px,
+                                         const MatchOptions& match_options, const RobustHomographyOptions& options) {
+  if (coarse_features > 0 && f0.points.size() > static_cast<size_t>(coarse_features) / 2 &&
+      f1.points.size() > static_cast<size_t>(coarse_features) / 2) {
+    auto m = MatchFeatures(coarse0, coarse1, match_options);
+    if (!m) return std::unexpected(m.error());
+    const auto rows = MatchRows(coarse0, coarse1, *m);
+    if (rows.size() >= 4) {
+      auto h = EstimateRobustHomography(rows, options);
+      if (!h) return std::unexpected(h.error());
+      if (h->IsUsable()) {
+        const double radius = std::max(guided_radius_px, 2.0 * options.lmeds_reject_factor * h->median_error_px);
+        return MatchFeaturesGuided(f0, f1, h->h_1_from_0, radius, match_options);
+      }
+    }
+  }
+  return MatchFeatures(f0, f1, match_options);
+}
+
+namespace {
+
+// The pair's verdict from its matches (matcher: f0, f1 -> matches).
+template <typename Matcher>
+Result<PairRegistration> RegisterWith(const Features& f0, const Features& f1, const RobustHomographyOptions& options,
+                                      Matcher&& match) {
   PairRegistration reg;
   reg.num_features0 = static_cast<int>(f0.keypoints.size());
   reg.num_features1 = static_cast<int>(f1.keypoints.size());
@@ -325,13 +348,30 @@ Result<PairRegistration> RegisterPair(const Features& f0, const Features& f1,
                             " features, a homography needs 4 (textureless or blank frame?)";
     return reg;
   }
-  auto matches = MatchFeatures(f0, f1, match_options);
+  auto matches = match();
   if (!matches) return std::unexpected(matches.error());
   reg.matches = MatchRows(f0, f1, *matches);
   auto h = EstimateRobustHomography(reg.matches, options);
   if (!h) return std::unexpected(h.error());
   reg.homography = std::move(*h);
   return reg;
+}
+
+}  // namespace
+
+Result<PairRegistration> RegisterPair(const Features& f0, const Features& f1, const MatchOptions& match_options,
+                                      const RobustHomographyOptions& options) {
+  return RegisterWith(f0, f1, options, [&] { return MatchFeatures(f0, f1, match_options); });
+}
+
+Result<PairRegistration> RegisterPairTwoStage(const Features& f0, const Features& f1, int coarse_features,
+                                              double guided_radius_px, const MatchOptions& match_options,
+                                              const RobustHomographyOptions& options) {
+  return RegisterWith(f0, f1, options, [&] {
+    return MatchTwoStage(f0, f1, StrongestFeatures(f0, coarse_features, nullptr),
+                         StrongestFeatures(f1, coarse_features, nullptr), coarse_features, guided_radius_px,
+                         match_options, options);
+  });
 }
 
 }  // namespace ptzcal::calib::vision

@@ -108,6 +108,17 @@ Result<RobustHomography> EstimateRobustHomography(std::span<const Eigen::Vector4
 // u). Sizes differ by at most one. Indices into pairs.
 std::array<std::vector<int>, 4> QuadrantPartition(std::span<const Eigen::Vector4d> pairs);
 
+// Two-stage matching of a pair: the coarse subsets (StrongestFeatures of f0 and f1, coarse_features
+// each) by brute force, a robust homography from them, then every feature guided by it within
+// max(guided_radius_px, 2 x lmeds_reject_factor x its least median error) (never narrower than
+// what the final robust fit accepts as an inlier). The full brute-force match of f0 and f1 when
+// either frame has at most coarse_features / 2 features or the coarse stage gives no usable
+// homography, so that a bad pair gets its verdict from all the evidence. Errors as MatchFeatures,
+// MatchFeaturesGuided and EstimateRobustHomography.
+Result<std::vector<Match>> MatchTwoStage(const Features& f0, const Features& f1, const Features& coarse0,
+                                         const Features& coarse1, int coarse_features, double guided_radius_px,
+                                         const MatchOptions& match_options, const RobustHomographyOptions& options);
+
 // Features, matches and the robust homography of one pair of frames, with the verdict.
 struct PairRegistration {
   int num_features0 = 0;
@@ -121,5 +132,11 @@ struct PairRegistration {
 Result<PairRegistration> RegisterPair(const Features& f0, const Features& f1,
                                       const MatchOptions& match_options,
                                       const RobustHomographyOptions& options);
+
+// The same with MatchTwoStage's matches (the coarse subsets made here): the same verdict at a
+// fraction of the brute-force cost for frames of thousands of features.
+Result<PairRegistration> RegisterPairTwoStage(const Features& f0, const Features& f1, int coarse_features,
+                                              double guided_radius_px, const MatchOptions& match_options,
+                                              const RobustHomographyOptions& options);
 
 }  // namespace ptzcal::calib::vision

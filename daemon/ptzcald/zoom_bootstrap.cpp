@@ -29,7 +29,11 @@ Registered Register(const v::Features& from, const v::Features& to, calib::Image
   v::RobustHomographyOptions ro;
   ro.image_size = size;
   ro.near_identity_px = 0.0;  // a probe of 0.1 deg may move the image by a pixel: still a measurement
-  auto reg = v::RegisterPair(from, to, {}, ro);
+  // Two-stage, as the solve matches its pairs: the strongest features first, then all of them
+  // guided by that homography (a fraction of the brute-force cost of 2000 x 2000 descriptors).
+  const calib::ImageSelfCalOptions solve_options;
+  auto reg = v::RegisterPairTwoStage(from, to, solve_options.coarse_features, solve_options.guided_radius_px,
+                                     solve_options.match, ro);
   if (!reg) {
     out.reason = reg.error().ToString();
     return out;

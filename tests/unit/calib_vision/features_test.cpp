@@ -4,6 +4,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <limits>
 #include <set>
 
@@ -290,6 +291,45 @@ TEST(VisionRegisterPair, TexturelessFramesGiveAClearVerdict) {
       EXPECT_NE(reg->homography.reason.find("features"), std::string::npos) << reg->homography.reason;
     }
   }
+}
+
+// Two-stage registration finds the homography full brute-force matching finds (to a small
+// fraction of a pixel over the frame, against the true one too), from matches that obey it; on
+// frames without features it gives the same verdict.
+TEST(VisionRegisterPairTwoStage, SameHomographyAsBruteForce) {
+  auto views = RenderViewPair({7.0, 3.0, 0.0}, DetectorType::kSift);
+  ASSERT_TRUE(views.has_value());
+  RobustHomographyOptions ro;
+  ro.image_size = {views->a.grey.cols, views->a.grey.rows};
+  auto brute = RegisterPair(views->f0, views->f1, {}, ro);
+  auto two = RegisterPairTwoStage(views->f0, views->f1, 500, 10.0, {}, ro);
+  ASSERT_TRUE(brute.has_value() && two.has_value());
+  ASSERT_TRUE(brute->homography.IsUsable());
+  ASSERT_TRUE(two->homography.IsUsable()) << two->homography.reason;
+  const Eigen::Matrix3d truth = InfiniteHomography(views->a.truth, views->b.truth);
+  double worst_vs_brute = 0.0, worst_vs_truth = 0.0;
+  for (double u : {40.0, 320.0, 600.0})
+    for (double v : {40.0, 240.0, 440.0}) {
+      const Eigen::Vector3d x(u, v, 1.0);
+      const Eigen::Vector3d pb = brute->homography.h_1_from_0 * x, pt = two->homography.h_1_from_0 * x,
+                            ph = truth * x;
+      worst_vs_brute = std::max(worst_vs_brute, (pb.hnormalized() - pt.hnormalized()).norm());
+      worst_vs_truth = std::max(worst_vs_truth, (ph.hnormalized() - pt.hnormalized()).norm());
+    }
+  EXPECT_LT(worst_vs_brute, 0.1);
+  EXPECT_LT(worst_vs_truth, 0.2);
+  // Most of the brute-force inliers are found again (the guided search sees every feature).
+  const auto inliers = [](const PairRegistration& r) {
+    return std::count(r.homography.inlier_mask.begin(), r.homography.inlier_mask.end(), true);
+  };
+  EXPECT_GT(inliers(*two), 0.9 * inliers(*brute));
+
+  const cv::Mat grey(480, 640, CV_8U, cv::Scalar(128));
+  auto f0 = DetectFeatures(grey, {});
+  ASSERT_TRUE(f0.has_value());
+  auto none = RegisterPairTwoStage(*f0, *f0, 500, 10.0, {}, ro);
+  ASSERT_TRUE(none.has_value());
+  EXPECT_EQ(none->homography.status, PairStatus::kNoFeatures);
 }
 
 // KLT for small motions between consecutive frames: tracks obey the homography to a small
