@@ -12,6 +12,7 @@
 //     1e-9 grey levels.
 #pragma once
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
