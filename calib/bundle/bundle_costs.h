@@ -40,14 +40,11 @@ struct IntrinsicsLayout {
   bool square_pixels = false;
 };
 
-// Pixel of a unit ray d_ref seen by a camera with orientation ref_from_cam; false when the ray is
-// not in front of the camera.
+// Pixel of a point d given in camera axes (any positive scale); false when it is not in front of
+// the camera.
 template <typename T>
-bool ProjectToPixel(const IntrinsicsLayout& layout, DistortionModel model, double r2,
-                    const T* group_k, const T* shared_k, const T* dist,
-                    const Eigen::Matrix<T, 3, 3>& ref_from_cam, const T* ray, T* pixel) {
-  const Eigen::Matrix<T, 3, 1> d_ref(ray[0], ray[1], ray[2]);
-  const Eigen::Matrix<T, 3, 1> d = ref_from_cam.transpose() * d_ref;
+bool ProjectCameraPoint(const IntrinsicsLayout& layout, DistortionModel model, double r2, const T* group_k,
+                        const T* shared_k, const T* dist, const Eigen::Matrix<T, 3, 1>& d, T* pixel) {
   if (!(d(2) > T(1e-12))) return false;
   const T x = d(0) / d(2);
   const T y = d(1) / d(2);
@@ -59,6 +56,32 @@ bool ProjectToPixel(const IntrinsicsLayout& layout, DistortionModel model, doubl
   pixel[0] = fx * xd + k(2) * yd + k(3);
   pixel[1] = fy * yd + k(4);
   return true;
+}
+
+// Pixel of a unit ray d_ref seen by a camera with orientation ref_from_cam; false when the ray is
+// not in front of the camera.
+template <typename T>
+bool ProjectToPixel(const IntrinsicsLayout& layout, DistortionModel model, double r2,
+                    const T* group_k, const T* shared_k, const T* dist,
+                    const Eigen::Matrix<T, 3, 3>& ref_from_cam, const T* ray, T* pixel) {
+  const Eigen::Matrix<T, 3, 1> d_ref(ray[0], ray[1], ray[2]);
+  return ProjectCameraPoint(layout, model, r2, group_k, shared_k, dist, Eigen::Matrix<T, 3, 1>(ref_from_cam.transpose() * d_ref),
+                            pixel);
+}
+
+// The same ray seen from a camera centre off the rotation centre (docs/bundle.md, "Parallax"):
+// the track block is [d (unit, reference frame), q] with q = |offset| / distance >= 0 the parallax
+// of the track, and `direction` the offset's unit direction in camera axes. The point in camera
+// axes is R^T d - q u up to its (positive) distance; q = 0 is the ray at infinity above. u is used
+// as given (the sphere manifold keeps it unit), so that with q = 1 it is any translation c.
+template <typename T>
+bool ProjectWithParallax(const IntrinsicsLayout& layout, DistortionModel model, double r2, const T* group_k,
+                         const T* shared_k, const T* dist, const Eigen::Matrix<T, 3, 3>& ref_from_cam, const T* track,
+                         const T* direction, T* pixel) {
+  const Eigen::Matrix<T, 3, 1> d_ref(track[0], track[1], track[2]);
+  const Eigen::Matrix<T, 3, 1> u(direction[0], direction[1], direction[2]);
+  return ProjectCameraPoint(layout, model, r2, group_k, shared_k, dist,
+                            Eigen::Matrix<T, 3, 1>(ref_from_cam.transpose() * d_ref - track[3] * u), pixel);
 }
 
 // Reprojection residual for the general rotation model: blocks
@@ -204,6 +227,103 @@ struct ReprojectionCostHeadUnshared {
   }
   ReprojectionCostHead cost_;
 };
+
+// Reprojection with parallax (ProjectWithParallax) for the general and the pan-tilt rotation
+// models: blocks (group intrinsics[5], shared intrinsics[5], distortion[3], rotation[4 or 2],
+// track[4] (ray, parallax), direction[3]).
+struct GeneralRotation {
+  static constexpr int kSize = 4;
+  template <typename T>
+  static Eigen::Matrix<T, 3, 3> Of(const T* q) { return QuaternionToMatrix(q); }
+};
+struct PanTiltRotation {
+  static constexpr int kSize = 2;
+  template <typename T>
+  static Eigen::Matrix<T, 3, 3> Of(const T* a) { return OrientationFromPanTiltRoll(a[0], a[1], T(0.0)); }
+};
+
+template <class Rotation>
+struct ParallaxCost {
+  ParallaxCost(const IntrinsicsLayout& layout, DistortionModel model, double r2, const Eigen::Vector2d& observed)
+      : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
+  template <typename T>
+  bool operator()(const T* group_k, const T* shared_k, const T* dist, const T* rotation, const T* track,
+                  const T* direction, T* residual) const {
+    T pixel[2];
+    if (!ProjectWithParallax(layout_, model_, r2_, group_k, shared_k, dist, Rotation::Of(rotation), track, direction,
+                             pixel))
+      return false;
+    residual[0] = pixel[0] - T(observed_(0));
+    residual[1] = pixel[1] - T(observed_(1));
+    return true;
+  }
+  IntrinsicsLayout layout_;
+  DistortionModel model_;
+  double r2_;
+  Eigen::Vector2d observed_;
+};
+
+// Through the head's geometry: blocks (group intrinsics[5], shared intrinsics[5], distortion[3],
+// reading[2], head[6], track[4], direction[3]).
+struct ParallaxCostHead {
+  ParallaxCostHead(const IntrinsicsLayout& layout, DistortionModel model, double r2, const Eigen::Vector2d& observed)
+      : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
+  template <typename T>
+  bool operator()(const T* group_k, const T* shared_k, const T* dist, const T* reading, const T* head, const T* track,
+                  const T* direction, T* residual) const {
+    T pixel[2];
+    if (!ProjectWithParallax(layout_, model_, r2_, group_k, shared_k, dist, HeadBaseFromCam(head, reading[0], reading[1]),
+                             track, direction, pixel))
+      return false;
+    residual[0] = pixel[0] - T(observed_(0));
+    residual[1] = pixel[1] - T(observed_(1));
+    return true;
+  }
+  IntrinsicsLayout layout_;
+  DistortionModel model_;
+  double r2_;
+  Eigen::Vector2d observed_;
+};
+
+// Any of the costs above without the shared-intrinsics block (see WithoutSharedIntrinsics).
+template <class Cost>
+struct Unshared {
+  explicit Unshared(Cost cost) : cost_(std::move(cost)) {}
+  template <typename T, typename... Rest>
+  bool operator()(const T* group_k, Rest... rest) const {
+    return cost_(group_k, group_k, rest...);
+  }
+  Cost cost_;
+};
+
+enum class ParallaxRotationKind { kGeneral, kPanTilt, kHead };
+
+// The parallax reprojection residual for one rotation model, with or without the shared block;
+// its parameter blocks are in the order documented on the functors (minus shared_k when unshared).
+inline ceres::CostFunction* CreateParallaxCost(ParallaxRotationKind kind, bool shared, const IntrinsicsLayout& layout,
+                                               DistortionModel model, double r2, const Eigen::Vector2d& observed) {
+  constexpr int D = kMaxDistortionCoeffs;
+  switch (kind) {
+    case ParallaxRotationKind::kGeneral: {
+      using C = ParallaxCost<GeneralRotation>;
+      if (shared) return new ceres::AutoDiffCostFunction<C, 2, 5, 5, D, 4, 4, 3>(new C(layout, model, r2, observed));
+      return new ceres::AutoDiffCostFunction<Unshared<C>, 2, 5, D, 4, 4, 3>(new Unshared<C>(C(layout, model, r2, observed)));
+    }
+    case ParallaxRotationKind::kPanTilt: {
+      using C = ParallaxCost<PanTiltRotation>;
+      if (shared) return new ceres::AutoDiffCostFunction<C, 2, 5, 5, D, 2, 4, 3>(new C(layout, model, r2, observed));
+      return new ceres::AutoDiffCostFunction<Unshared<C>, 2, 5, D, 2, 4, 3>(new Unshared<C>(C(layout, model, r2, observed)));
+    }
+    case ParallaxRotationKind::kHead: {
+      using C = ParallaxCostHead;
+      if (shared)
+        return new ceres::AutoDiffCostFunction<C, 2, 5, 5, D, 2, kNumHeadTerms, 4, 3>(new C(layout, model, r2, observed));
+      return new ceres::AutoDiffCostFunction<Unshared<C>, 2, 5, D, 2, kNumHeadTerms, 4, 3>(
+          new Unshared<C>(C(layout, model, r2, observed)));
+    }
+  }
+  return nullptr;
+}
 
 template <typename T>
 T WrapAngle(const T& a) {

@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 
+#include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <Eigen/Geometry>
@@ -36,6 +37,7 @@ constexpr std::array<const char*, 5> kIntrinsicNames{"fx", "fy", "skew", "cx", "
 constexpr double kMaxRelativeFocalStddev = 0.5;  // of the focal length (fx, fy, skew)
 constexpr double kMaxDistortionStddev = 1.0;     // coefficient units
 constexpr double kMaxRotationStddevRad = 0.5;
+constexpr double kMinParallaxTestNoisePx = 1e-3;
 constexpr double kMaxHeadScaleStddev = 0.05;                    // an encoder scale known to 5% is not known
 constexpr double kMaxHeadAngleStddevRad = 2.0 * 3.14159265358979 / 180.0;  // nor a head angle to 2 deg
 
@@ -82,7 +84,7 @@ Eigen::Vector2d Normalise(const Intrinsics& k, const Eigen::Vector2d& pixel) {
 
 // What one tangent coordinate of the reduced (non-ray) parameter vector stands for.
 struct ParamInfo {
-  enum class Kind { kIntrinsic, kDistortion, kRotation, kEncoder, kHead } kind;
+  enum class Kind { kIntrinsic, kDistortion, kRotation, kEncoder, kHead, kParallaxDirection } kind;
   int group = -1;  // intrinsic of a group's own block; -1 for the shared block
   int index = 0;   // which intrinsic [fx, fy, skew, cx, cy] / coefficient
 };
@@ -105,8 +107,16 @@ class BundleBuilder {
   void InitialiseParameters();
   Result<void> BuildProblem(bool robust_priors);
   Result<ceres::Solver::Summary> SolveOnce(bool robust_priors);
+  Result<ceres::Solver::Summary> SolveOnceWith(bool robust_priors);
   bool AnyPriorOutvoted() const;
   void ComputeUncertainty(RotatingBundleResult* result);
+  // The score test of BundleParallaxOptions at the current (rays-at-infinity) solution; when it
+  // shows parallax, the direction and per-track parallax to start from are set.
+  BundleParallaxTest TestForParallax();
+  bundle_internal::ParallaxRotationKind ParallaxKind() const;
+  // The parameter blocks of the parallax cost of `ob`, with the given track and direction blocks.
+  std::vector<double*> ParallaxBlocks(const BundleObservation& ob, double* track, double* direction);
+  bool Project(const BundleObservation& ob, double* pixel) const;
   Eigen::Matrix3d FrameOrientation(int f) const;
   // With the head model the base frame is the gauge: no frame is held.
   bool RotationFixed(int f) const { return !head_mode_ && (o_.fix_rotations || f == p_.reference_frame); }
@@ -129,7 +139,12 @@ class BundleBuilder {
   std::vector<std::array<double, kMaxDistortionCoeffs>> dist_;
   std::vector<Distortion> dist_init_;
   std::vector<std::array<double, 4>> rot_;  // quaternion (x,y,z,w) or (pan, tilt, -, -) in rad
-  std::vector<std::array<double, 3>> rays_;
+  // Per point [ray (unit, reference frame), parallax q]; q is a parameter only with parallax_.
+  std::vector<std::array<double, 4>> rays_;
+  bool parallax_ = false;                   // the current solve has the parallax terms
+  bool bound_parallax_ = false;             // ... with q >= 0 as a Ceres bound
+  std::array<double, 3> direction_{0.0, 0.0, 1.0};  // the offset's direction, camera axes
+  BundleParallaxTest parallax_test_;
   std::array<double, 4> encoder_{1.0, 0.0, 1.0, 0.0};
   std::array<bool, 4> encoder_const_{true, true, true, true};
   bool head_mode_ = false;
@@ -206,6 +221,15 @@ Result<void> BundleBuilder::Validate() {
     if (!(std::isfinite(o_.principal_point_prior_noise_px) && o_.principal_point_prior_noise_px > 0.0))
       return bad("principal point prior noise must be positive");
   }
+  {
+    const BundleParallaxOptions& par = o_.parallax;
+    if (!par.initial_direction.allFinite() || !(par.initial_direction.norm() > 0.0))
+      return bad("the parallax direction's start must be finite and non-zero");
+    if (!(par.track_score_cap > 0.0) || !(par.min_strength > 0.0) || !(par.min_anisotropy > 0.0) || par.min_tracks < 1)
+      return bad("the parallax test's thresholds must be positive");
+    for (double q : p_.initial_parallax)
+      if (!(std::isfinite(q) && q >= 0.0)) return bad("an initial parallax is negative or not finite");
+  }
   if (o_.loss != BundleLoss::kNone && !(std::isfinite(o_.loss_scale_px) && o_.loss_scale_px > 0.0)) {
     return bad("the robust loss scale must be a positive number of pixels");
   }
@@ -228,6 +252,8 @@ Result<void> BundleBuilder::Validate() {
   }
   if (max_point >= 10'000'000) return bad("point ids above 10 million");
   num_points_ = max_point + 1;
+  if (!p_.initial_parallax.empty() && static_cast<int>(p_.initial_parallax.size()) < num_points_)
+    return bad(Cat(p_.initial_parallax.size(), " initial parallaxes for point ids up to ", max_point));
   if (!p_.initial_rays.empty()) {
     if (static_cast<int>(p_.initial_rays.size()) < num_points_) {
       return bad(Cat(p_.initial_rays.size(), " initial rays for point ids up to ", max_point));
@@ -371,7 +397,7 @@ void BundleBuilder::InitialiseParameters() {
 
   // Rays.
   point_used_.assign(num_points_, false);
-  rays_.assign(num_points_, {0.0, 0.0, 1.0});
+  rays_.assign(num_points_, {0.0, 0.0, 1.0, 0.0});
   std::vector<bool> seeded(num_points_, false);
   for (const auto& ob : p_.observations) point_used_[ob.point] = true;
   if (!p_.initial_rays.empty()) {
@@ -389,6 +415,14 @@ void BundleBuilder::InitialiseParameters() {
       const Eigen::Vector3d r = (FrameOrientation(ob.frame) * Eigen::Vector3d(x.x(), x.y(), 1.0)).normalized();
       rays_[ob.point] = {r.x(), r.y(), r.z()};
     }
+  }
+
+  if (o_.parallax.mode == BundleParallax::kOn) {
+    parallax_ = true;
+    const Eigen::Vector3d u = o_.parallax.initial_direction.normalized();
+    direction_ = {u.x(), u.y(), u.z()};
+    for (int i = 0; i < num_points_ && i < static_cast<int>(p_.initial_parallax.size()); ++i)
+      rays_[i][3] = p_.initial_parallax[i];
   }
 
   use_priors_ = o_.prior_sigma_deg.has_value() && !o_.fix_rotations;
@@ -448,14 +482,31 @@ Result<void> BundleBuilder::BuildProblem(bool robust_priors) {
     if (RotationFixed(static_cast<int>(f))) pr.SetParameterBlockConstant(rot_[f].data());
   }
   for (int i = 0; i < num_points_; ++i) {
-    if (point_used_[i]) pr.AddParameterBlock(rays_[i].data(), 3, new ceres::SphereManifold<3>());
+    if (!point_used_[i]) continue;
+    if (parallax_) {
+      // The ray on the sphere and its parallax on the real line, one block, so that the Schur
+      // elimination takes both (the reduced camera system does not grow with the tracks).
+      pr.AddParameterBlock(rays_[i].data(), 4,
+                           new ceres::ProductManifold<ceres::SphereManifold<3>, ceres::EuclideanManifold<1>>());
+    } else {
+      pr.AddParameterBlock(rays_[i].data(), 3, new ceres::SphereManifold<3>());
+    }
+  }
+  if (parallax_) {
+    pr.AddParameterBlock(direction_.data(), 3, new ceres::SphereManifold<3>());
+    // q >= 0: see SolveOnce.
+    if (bound_parallax_) {
+      for (int i = 0; i < num_points_; ++i)
+        if (point_used_[i]) pr.SetParameterLowerBound(rays_[i].data(), 3, 0.0);
+    }
   }
   AddWithSubset(&pr, encoder_.data(), 4, Indices(encoder_const_.data(), 4));
 
   // Every initial ray must be in front of each camera that sees it, or the residual is undefined.
   for (const auto& ob : p_.observations) {
-    const Eigen::Vector3d d =
-        FrameOrientation(ob.frame).transpose() * Eigen::Vector3d(rays_[ob.point][0], rays_[ob.point][1], rays_[ob.point][2]);
+    const auto& t = rays_[ob.point];
+    Eigen::Vector3d d = FrameOrientation(ob.frame).transpose() * Eigen::Vector3d(t[0], t[1], t[2]);
+    if (parallax_) d -= t[3] * Eigen::Vector3d(direction_[0], direction_[1], direction_[2]);
     if (!(d.z() > 1e-6)) {
       return MakeError(Errc::kDegenerateInput,
                        Cat("point ", ob.point, " is behind frame ", ob.frame, " under the initial orientation"));
@@ -469,7 +520,10 @@ Result<void> BundleBuilder::BuildProblem(bool robust_priors) {
     if (o_.loss == BundleLoss::kCauchy) loss = new ceres::CauchyLoss(o_.loss_scale_px);
     const auto model = dist_init_[g].model;
     const double r2 = dist_init_[g].r2;
-    if (head_mode_) {
+    if (parallax_) {
+      pr.AddResidualBlock(bundle_internal::CreateParallaxCost(ParallaxKind(), any_shared_, layout_, model, r2, ob.pixel),
+                          loss, ParallaxBlocks(ob, rays_[ob.point].data(), direction_.data()));
+    } else if (head_mode_) {
       if (any_shared_) {
         pr.AddResidualBlock(bundle_internal::ReprojectionCostHead::Create(layout_, model, r2, ob.pixel), loss,
                             group_k_[g].data(), shared_k_.data(), dist_[g].data(), rot_[ob.frame].data(), head_.data(),
@@ -574,7 +628,29 @@ bool BundleBuilder::AnyPriorOutvoted() const {
   return false;
 }
 
+// With parallax, q >= 0 is a Ceres bound, but only when needed: measured on exact data, the
+// projected steps of a bound stall LM far from the solution (100 iterations, 0.04 px RMS), where the
+// free solve converges to the truth in 30-50. So the solve is free first; if it ends with a track
+// below zero, those are set to 0 and it is solved again from there with the bound.
 Result<ceres::Solver::Summary> BundleBuilder::SolveOnce(bool robust_priors) {
+  bound_parallax_ = false;
+  auto free = SolveOnceWith(robust_priors);
+  if (!free || !parallax_) return free;
+  bool negative = false;
+  for (int i = 0; i < num_points_; ++i) {
+    if (point_used_[i] && rays_[i][3] < 0.0) {
+      negative = true;
+      rays_[i][3] = 0.0;
+    }
+  }
+  if (!negative) return free;
+  bound_parallax_ = true;
+  auto bounded = SolveOnceWith(robust_priors);
+  if (bounded) bounded->iterations.insert(bounded->iterations.begin(), free->iterations.begin() + 1, free->iterations.end());
+  return bounded;
+}
+
+Result<ceres::Solver::Summary> BundleBuilder::SolveOnceWith(bool robust_priors) {
   num_reprojection_residuals_ = 0;
   num_prior_residuals_ = 0;
   if (auto b = BuildProblem(robust_priors); !b) return std::unexpected(b.error());
@@ -610,6 +686,183 @@ Result<ceres::Solver::Summary> BundleBuilder::SolveOnce(bool robust_priors) {
   return summary;
 }
 
+bundle_internal::ParallaxRotationKind BundleBuilder::ParallaxKind() const {
+  if (head_mode_) return bundle_internal::ParallaxRotationKind::kHead;
+  return o_.rotation_model == BundleRotationModel::kPanTilt ? bundle_internal::ParallaxRotationKind::kPanTilt
+                                                            : bundle_internal::ParallaxRotationKind::kGeneral;
+}
+
+std::vector<double*> BundleBuilder::ParallaxBlocks(const BundleObservation& ob, double* track, double* direction) {
+  const int g = p_.frames[ob.frame].zoom_group;
+  std::vector<double*> b{group_k_[g].data()};
+  if (any_shared_) b.push_back(shared_k_.data());
+  b.push_back(dist_[g].data());
+  b.push_back(rot_[ob.frame].data());
+  if (head_mode_) b.push_back(head_.data());
+  b.push_back(track);
+  b.push_back(direction);
+  return b;
+}
+
+bool BundleBuilder::Project(const BundleObservation& ob, double* pixel) const {
+  const int g = p_.frames[ob.frame].zoom_group;
+  const Eigen::Matrix3d r = FrameOrientation(ob.frame);
+  if (parallax_) {
+    return bundle_internal::ProjectWithParallax(layout_, dist_init_[g].model, dist_init_[g].r2, group_k_[g].data(),
+                                                shared_k_.data(), dist_[g].data(), r, rays_[ob.point].data(),
+                                                direction_.data(), pixel);
+  }
+  return bundle_internal::ProjectToPixel(layout_, dist_init_[g].model, dist_init_[g].r2, group_k_[g].data(),
+                                         shared_k_.data(), dist_[g].data(), r, rays_[ob.point].data(), pixel);
+}
+
+// The score test for parallax at a rays-at-infinity solution. Per track, the gradient g and the
+// information H of a translation c of the camera centre, seen by that track alone (the point in
+// camera axes R^T d - c), with the track's own ray marginalised and the residuals weighted as the
+// robust loss weighs them (IRLS). Without parallax g ~ N(0, sigma^2 H): the scatter
+// M = sum g g^T / sigma^2, whitened by sum H, is the identity up to sampling. Parallax makes every
+// track's best translation lie along the one offset direction (times its own q minus the uniform
+// part the principal point and focal length absorbed), a mismatch anywhere; so a large eigenvalue
+// that stands out of the other two is parallax, and its eigenvector the offset's direction. Each
+// track's statistic g^T H^-1 g / sigma^2 is capped so that no single mismatched track decides.
+BundleParallaxTest BundleBuilder::TestForParallax() {
+  BundleParallaxTest t;
+  t.run = true;
+  const BundleParallaxOptions& po = o_.parallax;
+  std::vector<double> err;
+  err.reserve(p_.observations.size());
+  for (const auto& ob : p_.observations) {
+    double px[2];
+    if (Project(ob, px)) err.push_back((Eigen::Vector2d(px[0], px[1]) - ob.pixel).norm());
+  }
+  if (err.empty()) return t;
+  std::nth_element(err.begin(), err.begin() + err.size() / 2, err.end());
+  // The median length of a 2-d Gaussian residual is 1.1774 sigma. Below a thousandth of a pixel
+  // the residuals are rounding, not measurement, and say nothing about parallax.
+  const double sigma = std::max(err[err.size() / 2] / 1.1774, kMinParallaxTestNoisePx);
+  std::unique_ptr<ceres::LossFunction> loss;
+  if (o_.loss == BundleLoss::kHuber) loss = std::make_unique<ceres::HuberLoss>(o_.loss_scale_px);
+  if (o_.loss == BundleLoss::kCauchy) loss = std::make_unique<ceres::CauchyLoss>(o_.loss_scale_px);
+
+  std::vector<std::vector<int>> obs_of(num_points_);
+  for (size_t k = 0; k < p_.observations.size(); ++k) obs_of[p_.observations[k].point].push_back(static_cast<int>(k));
+  struct TrackScore {
+    int point;
+    Eigen::Matrix3d h;
+    Eigen::Vector3d g;  // uncapped
+    double stat;
+  };
+  std::vector<TrackScore> tracks;
+  std::array<double, 3> no_translation{0.0, 0.0, 0.0};
+  for (int i = 0; i < num_points_; ++i) {
+    if (obs_of[i].size() < 2) continue;
+    std::array<double, 4> track{rays_[i][0], rays_[i][1], rays_[i][2], 1.0};
+    const Eigen::Vector3d d(track[0], track[1], track[2]);
+    const Eigen::Vector3d any = std::abs(d.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    Eigen::Matrix<double, 3, 2> tangent;
+    tangent.col(0) = d.cross(any).normalized();
+    tangent.col(1) = d.cross(tangent.col(0)).normalized();
+    Eigen::Matrix2d a = Eigen::Matrix2d::Zero();
+    Eigen::Matrix<double, 2, 3> b = Eigen::Matrix<double, 2, 3>::Zero();
+    Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+    Eigen::Vector2d gd = Eigen::Vector2d::Zero();
+    Eigen::Vector3d gc = Eigen::Vector3d::Zero();
+    for (int k : obs_of[i]) {
+      const BundleObservation& ob = p_.observations[k];
+      const int g = p_.frames[ob.frame].zoom_group;
+      std::unique_ptr<ceres::CostFunction> cost(bundle_internal::CreateParallaxCost(
+          ParallaxKind(), any_shared_, layout_, dist_init_[g].model, dist_init_[g].r2, ob.pixel));
+      std::vector<double*> blocks = ParallaxBlocks(ob, track.data(), no_translation.data());
+      double residual[2];
+      double j_track[8], j_c[6];
+      std::vector<double*> jac(blocks.size(), nullptr);
+      jac[blocks.size() - 2] = j_track;
+      jac[blocks.size() - 1] = j_c;
+      if (!cost->Evaluate(blocks.data(), residual, jac.data())) continue;
+      Eigen::Vector2d r(residual[0], residual[1]);
+      const Eigen::Map<const Eigen::Matrix<double, 2, 4, Eigen::RowMajor>> jt(j_track);
+      Eigen::Matrix2d jd = jt.leftCols<3>() * tangent;
+      Eigen::Matrix<double, 2, 3> jc = Eigen::Map<const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(j_c);
+      if (loss) {
+        double rho[3];
+        loss->Evaluate(r.squaredNorm(), rho);
+        const double w = std::sqrt(std::max(rho[1], 0.0));
+        r *= w;
+        jd *= w;
+        jc *= w;
+      }
+      a += jd.transpose() * jd;
+      b += jd.transpose() * jc;
+      c += jc.transpose() * jc;
+      gd += jd.transpose() * r;
+      gc += jc.transpose() * r;
+    }
+    if (!(std::abs(a.determinant()) > 1e-300)) continue;
+    const Eigen::Matrix2d ainv = a.inverse();
+    Eigen::Matrix3d h = c - b.transpose() * ainv * b;
+    h = 0.5 * (h + h.transpose());
+    const Eigen::Vector3d g = gc - b.transpose() * ainv * gd;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eh(h);
+    const double lmax = eh.eigenvalues().maxCoeff();
+    if (!(lmax > 0.0)) continue;
+    double stat = 0.0;
+    for (int e = 0; e < 3; ++e) {
+      const double l = eh.eigenvalues()(e);
+      if (l > 1e-9 * lmax) stat += std::pow(eh.eigenvectors().col(e).dot(g), 2) / l;
+    }
+    tracks.push_back({i, h, g, stat / (sigma * sigma)});
+  }
+  t.tracks = static_cast<int>(tracks.size());
+  if (t.tracks < po.min_tracks) return t;
+  Eigen::Matrix3d h_sum = Eigen::Matrix3d::Zero(), m = Eigen::Matrix3d::Zero();
+  for (const TrackScore& ts : tracks) {
+    h_sum += ts.h;
+    const double cap = ts.stat > po.track_score_cap ? std::sqrt(po.track_score_cap / ts.stat) : 1.0;
+    const Eigen::Vector3d g = cap * ts.g;
+    m += g * g.transpose() / (sigma * sigma);
+  }
+  const Eigen::LLT<Eigen::Matrix3d> llt(h_sum);
+  if (llt.info() != Eigen::Success) return t;
+  const Eigen::Matrix3d l = llt.matrixL();
+  const Eigen::Matrix3d linv = l.inverse();
+  const Eigen::Matrix3d w = linv * m * linv.transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> ew(0.5 * (w + w.transpose()));
+  const Eigen::Vector3d lambda = ew.eigenvalues();  // ascending
+  t.strength = lambda(2);
+  t.anisotropy = lambda(1) > 0.0 ? lambda(2) / lambda(1) : std::numeric_limits<double>::infinity();
+  t.detected = t.strength >= po.min_strength && t.anisotropy >= po.min_anisotropy;
+  if (!t.detected) return t;
+  // The direction: the generalised eigenvector (M v = lambda H v), back from the whitened axes.
+  Eigen::Vector3d u = (linv.transpose() * ew.eigenvectors().col(2)).normalized();
+  // Each track's own translation along u. With q_i >= 0 it is q_i minus the uniform part q0 the
+  // rays-at-infinity solution absorbed, so it is bounded below by -q0 and reaches q_max - q0
+  // above; the sign whose lower tail is the shorter is taken (a scene mostly far with some near
+  // surfaces: the usual case), and q0 from that tail.
+  std::vector<double> rel(tracks.size());
+  std::vector<double> sorted;
+  for (size_t k = 0; k < tracks.size(); ++k) {
+    const double huu = u.dot(tracks[k].h * u);
+    rel[k] = huu > 0.0 ? -u.dot(tracks[k].g) / huu : 0.0;
+    sorted.push_back(rel[k]);
+  }
+  std::sort(sorted.begin(), sorted.end());
+  const auto quantile = [&](double f) { return sorted[static_cast<size_t>(f * static_cast<double>(sorted.size() - 1))]; };
+  double low = quantile(0.02), high = quantile(0.98);
+  if (high + low < 0.0) {
+    u = -u;
+    for (double& x : rel) x = -x;
+    std::swap(low, high);
+    low = -low;
+    high = -high;
+  }
+  (void)high;
+  direction_ = {u.x(), u.y(), u.z()};
+  // Every track starts at infinity: measured, a start at q0 + rel stalls at the bound q = 0 for the
+  // tracks it puts there (Ceres projects bounded steps), where one at 0 converges.
+  for (int i = 0; i < num_points_; ++i) rays_[i][3] = 0.0;
+  return t;
+}
+
 Result<RotatingBundleResult> BundleBuilder::Run() {
   if (auto v = Validate(); !v) return std::unexpected(v.error());
   InitialiseParameters();
@@ -626,6 +879,41 @@ Result<RotatingBundleResult> BundleBuilder::Run() {
     summary = *second;
     iterations += static_cast<int>(summary.iterations.size()) - 1;
     resolved = true;
+  }
+  if (o_.parallax.mode == BundleParallax::kAuto && o_.max_iterations > 0) {
+    parallax_test_ = TestForParallax();
+    if (parallax_test_.detected) {
+      // From the rays-at-infinity solution, with the start the test found. The model with
+      // parallax contains the one without (q = 0), so it must fit at least as well; when it
+      // does not (a local minimum), the rays-at-infinity solution stands.
+      const auto group_k = group_k_;
+      const auto shared_k = shared_k_;
+      const auto dist = dist_;
+      const auto rot = rot_;
+      auto rays = rays_;
+      const auto encoder = encoder_;
+      const auto head = head_;
+      parallax_ = true;
+      auto again = SolveOnce(resolved);
+      if (!again) return std::unexpected(again.error());
+      iterations += static_cast<int>(again->iterations.size()) - 1;
+      if (again->final_cost < summary.final_cost) {
+        summary = *again;
+      } else {
+        group_k_ = group_k;
+        shared_k_ = shared_k;
+        dist_ = dist;
+        rot_ = rot;
+        for (auto& r : rays) r[3] = 0.0;
+        rays_ = rays;
+        encoder_ = encoder;
+        head_ = head;
+        parallax_ = false;
+        num_reprojection_residuals_ = 0;
+        num_prior_residuals_ = 0;
+        if (auto b = BuildProblem(resolved); !b) return std::unexpected(b.error());
+      }
+    }
   }
   ceres::Problem& pr = *problem_;
   std::vector<double*> blocks;
@@ -678,15 +966,30 @@ Result<RotatingBundleResult> BundleBuilder::Run() {
     res.frames.push_back(fr);
   }
   for (int i = 0; i < num_points_; ++i) res.rays.emplace_back(rays_[i][0], rays_[i][1], rays_[i][2]);
+  res.parallax.test = parallax_test_;
+  res.parallax.estimated = parallax_;
+  res.parallax.parallax.assign(num_points_, 0.0);
+  if (parallax_) {
+    res.parallax.direction = Eigen::Vector3d(direction_[0], direction_[1], direction_[2]).normalized();
+    std::vector<double> used;
+    for (int i = 0; i < num_points_; ++i) {
+      res.parallax.parallax[i] = rays_[i][3];
+      if (point_used_[i]) used.push_back(rays_[i][3]);
+    }
+    if (!used.empty()) {
+      res.parallax.max_parallax = *std::max_element(used.begin(), used.end());
+      std::nth_element(used.begin(), used.begin() + used.size() / 2, used.end());
+      res.parallax.median_parallax = used[used.size() / 2];
+    }
+  }
 
   // RMS of the plain reprojection residuals (no loss, no priors).
   double sum_sq = 0.0;
   for (const auto& ob : p_.observations) {
     const int g = p_.frames[ob.frame].zoom_group;
+    (void)g;
     double px[2];
-    const Eigen::Matrix3d r = FrameOrientation(ob.frame);
-    if (!bundle_internal::ProjectToPixel(layout_, dist_init_[g].model, dist_init_[g].r2, group_k_[g].data(),
-                                         shared_k_.data(), dist_[g].data(), r, rays_[ob.point].data(), px)) {
+    if (!Project(ob, px)) {
       return MakeError(Errc::kSolverFailure, Cat("point ", ob.point, " ended behind frame ", ob.frame));
     }
     const double e2 = (Eigen::Vector2d(px[0], px[1]) - ob.pixel).squaredNorm();
@@ -716,8 +1019,10 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
   const int ng = static_cast<int>(p_.groups.size());
   // Column layout: rays first (2 tangent coordinates each), then everything else that is free.
   std::vector<Block> ray_blocks, other_blocks;
+  // A track's tangent coordinates: its ray's two, and its parallax with the parallax terms.
+  const int tt = parallax_ ? 3 : 2;
   for (int i = 0; i < num_points_; ++i) {
-    if (point_used_[i]) ray_blocks.push_back({rays_[i].data(), 2, {}});
+    if (point_used_[i]) ray_blocks.push_back({rays_[i].data(), tt, {}});
   }
   const auto add_other = [&](double* data, const bool* constant, int size, ParamInfo::Kind kind, int group) {
     if (pr.IsParameterBlockConstant(data)) return;
@@ -742,6 +1047,11 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
   }
   add_other(encoder_.data(), encoder_const_.data(), 4, ParamInfo::Kind::kEncoder, -1);
   if (head_mode_) add_other(head_.data(), head_const_.data(), kNumHeadTerms, ParamInfo::Kind::kHead, -1);
+  if (parallax_) {
+    Block b{direction_.data(), 2, {}};
+    for (int i = 0; i < 2; ++i) b.info.push_back({ParamInfo::Kind::kParallaxDirection, -1, i});
+    other_blocks.push_back(std::move(b));
+  }
 
   ceres::Problem::EvaluateOptions eo;
   for (const auto& b : ray_blocks) eo.parameter_blocks.push_back(b.data);
@@ -751,7 +1061,7 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
   std::vector<double> residuals;
   if (!pr.Evaluate(eo, &cost, &residuals, nullptr, &jac)) return;
 
-  const int nr = 2 * static_cast<int>(ray_blocks.size());
+  const int nr = tt * static_cast<int>(ray_blocks.size());
   int no = 0;
   std::vector<ParamInfo> info;
   for (const auto& b : other_blocks) {
@@ -767,28 +1077,31 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
     res->stddev.assign(ng, {});
     return;
   }
-  // H = J^T J, assembled row by row: the ray-ray part is 2x2 block diagonal (each residual sees one
-  // ray), so only A (per ray), B (ray x other) and C (other x other) are kept.
-  std::vector<Eigen::Matrix2d> a(ray_blocks.size(), Eigen::Matrix2d::Zero());
+  // H = J^T J, assembled row by row: the track-track part is block diagonal (each residual sees one
+  // track), so only A (per track), B (track x other) and C (other x other) are kept. Blocks are 3x3;
+  // without parallax the third coordinate is a placeholder with A = 1 there and no coupling.
+  std::vector<Eigen::Matrix3d> a(ray_blocks.size(), Eigen::Matrix3d::Zero());
+  if (tt == 2)
+    for (auto& ai : a) ai(2, 2) = 1.0;
   Eigen::MatrixXd c = Eigen::MatrixXd::Zero(no, no);
   // Accumulate per ray a dense 2 x no block only over the columns it touches.
   std::vector<std::vector<int>> ray_cols(ray_blocks.size());
-  std::vector<std::vector<Eigen::Vector2d>> ray_vals(ray_blocks.size());
+  std::vector<std::vector<Eigen::Vector3d>> ray_vals(ray_blocks.size());
   // For the sandwich covariance: per ray, J_ray^T r and J_other^T r (on ray_cols), and the
   // information of the rows that see no ray (the priors).
   const bool sandwich = o_.robust_covariance && static_cast<int>(residuals.size()) == jac.num_rows;
-  std::vector<Eigen::Vector2d> ray_score(ray_blocks.size(), Eigen::Vector2d::Zero());
+  std::vector<Eigen::Vector3d> ray_score(ray_blocks.size(), Eigen::Vector3d::Zero());
   std::vector<std::vector<double>> other_score(ray_blocks.size());
   Eigen::MatrixXd prior_info = Eigen::MatrixXd::Zero(sandwich ? no : 0, sandwich ? no : 0);
   for (int row = 0; row < jac.num_rows; ++row) {
     int ray = -1;
-    Eigen::Vector2d ray_j = Eigen::Vector2d::Zero();
+    Eigen::Vector3d ray_j = Eigen::Vector3d::Zero();
     std::vector<std::pair<int, double>> others;
     for (int k = jac.rows[row]; k < jac.rows[row + 1]; ++k) {
       const int col = jac.cols[k];
       if (col < nr) {
-        ray = col / 2;
-        ray_j(col % 2) = jac.values[k];
+        ray = col / tt;
+        ray_j(col % tt) = jac.values[k];
       } else {
         others.emplace_back(col - nr, jac.values[k]);
       }
@@ -823,11 +1136,11 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
   for (size_t r = 0; r < ray_blocks.size(); ++r) {
     const double det = a[r].determinant();
     if (!(std::abs(det) > 1e-300)) continue;
-    const Eigen::Matrix2d ainv = a[r].inverse();
+    const Eigen::Matrix3d ainv = a[r].inverse();
     const auto& cols = ray_cols[r];
     const auto& vals = ray_vals[r];
     for (size_t i = 0; i < cols.size(); ++i) {
-      const Eigen::Vector2d t = ainv * vals[i];
+      const Eigen::Vector3d t = ainv * vals[i];
       for (size_t j = 0; j < cols.size(); ++j) s(cols[i], cols[j]) -= t.dot(vals[j]);
     }
   }
@@ -871,7 +1184,7 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
     for (size_t r = 0; r < ray_blocks.size(); ++r) {
       const double det = a[r].determinant();
       if (!(std::abs(det) > 1e-300)) continue;
-      const Eigen::Vector2d t = a[r].inverse() * ray_score[r];
+      const Eigen::Vector3d t = a[r].inverse() * ray_score[r];
       const auto& cols = ray_cols[r];
       std::vector<double> g(cols.size());
       for (size_t i = 0; i < cols.size(); ++i) g[i] = other_score[r][i] - ray_vals[r][i].dot(t);
@@ -910,8 +1223,20 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
       case ParamInfo::Kind::kRotation: limit = kMaxRotationStddevRad; break;
       case ParamInfo::Kind::kEncoder: break;
       case ParamInfo::Kind::kHead: limit = pi.index <= 1 ? kMaxHeadScaleStddev : kMaxHeadAngleStddevRad; break;
+      case ParamInfo::Kind::kParallaxDirection: limit = kMaxRotationStddevRad; break;
     }
     if (!(sd <= limit)) unobservable[i] = true;
+  }
+  if (parallax_) {
+    // The direction's angular deviation: its two tangent coordinates are angles (radians).
+    double var = 0.0;
+    bool known = true;
+    for (int i = 0; i < no; ++i) {
+      if (info[i].kind != ParamInfo::Kind::kParallaxDirection) continue;
+      if (unobservable[i]) known = false;
+      var += std::max(0.0, cov_n(i, i) * s2) * dinv(i) * dinv(i);
+    }
+    if (known) res->parallax.direction_sd_deg = RadToDeg(std::sqrt(var));
   }
   if (head_mode_) {
     std::vector<double> sd_all(no, 0.0);
@@ -935,6 +1260,7 @@ void BundleBuilder::ComputeUncertainty(RotatingBundleResult* res) {
         case ParamInfo::Kind::kRotation: names.insert("rotation"); break;
         case ParamInfo::Kind::kEncoder: break;
         case ParamInfo::Kind::kHead: names.insert(kHeadTermNames[pi.index]); break;
+        case ParamInfo::Kind::kParallaxDirection: names.insert("parallax_direction"); break;
       }
       continue;
     }
@@ -980,6 +1306,7 @@ void BundleBuilder::HeadUncertaintyFromInformation(const std::vector<ParamInfo>&
       case ParamInfo::Kind::kRotation: return "the frames' encoder readings";
       case ParamInfo::Kind::kEncoder: return "encoder correction";
       case ParamInfo::Kind::kHead: return kHeadTermNames[pi.index];
+      case ParamInfo::Kind::kParallaxDirection: return "parallax direction";
     }
     return "?";
   };

@@ -9,6 +9,9 @@
 //     residual variance) with the parameters the motion leaves unobservable (Section 12).
 // Scene points are unit rays in the reference frame (the points at infinity of Section 3); the
 // rays are eliminated first (Schur complement), so the cost grows linearly in the points.
+// Optionally (RotatingBundleOptions::parallax) the camera centre sits off the rotation centre: an
+// offset direction in camera axes and a parallax (offset / distance) per track, estimated when a
+// score test on the rays-at-infinity solution shows parallax (docs/bundle.md, "Parallax").
 //
 // All angles in and out follow calib/core/rotation.h: ref_from_cam = R_y(pan) R_x(tilt) R_z(roll).
 // The docs live in docs/bundle.md.
@@ -65,6 +68,9 @@ struct RotatingBundleProblem {
   // each ray is back-projected from its first observation through the initial intrinsics,
   // distortion and orientation.
   std::vector<Eigen::Vector3d> initial_rays;
+  // Optional initial parallax per point (see BundleParallaxOptions), >= 0; empty: 0. Used only
+  // when parallax is estimated from the start (BundleParallax::kOn).
+  std::vector<double> initial_parallax;
   // The frame whose orientation is held fixed (the gauge). Its initial ref_from_cam is kept.
   int reference_frame = 0;
 };
@@ -118,6 +124,41 @@ struct PrincipalPointLink {
   int to_group = 1;
   Eigen::Vector2d zoom_centre_px = Eigen::Vector2d::Zero();
   Eigen::Vector2d sigma_px = Eigen::Vector2d::Ones();
+};
+
+// A camera centre off the rotation centre. The head turns the camera about the origin of the
+// reference frame; the centre of frame k is C_k = ref_from_cam_k * offset (offset fixed in camera
+// axes, e.g. a lens in front of the tilt axis). A scene point at distance D along the unit ray d
+// is seen in camera k along
+//     ref_from_cam_k^T d - q u,     q = |offset| / D >= 0,  u = offset / |offset|,
+// which is the ray at infinity for q = 0. Only the ratio offset / distance is observable from
+// images (the offset and every distance scale together), so the parameters are that ratio per
+// track and the offset's direction: no depth scale to fix, no prior needed. q >= 0 is a lower
+// bound (a point behind the rotation centre is meaningless). Without parallax in the data the
+// direction is undetermined and the q fit the noise, and a uniform q confounds with the principal
+// point (lateral) and the focal length (forward): hence kAuto, which estimates them only when the
+// data show parallax.
+enum class BundleParallax {
+  kOff,   // rays at infinity (Hartley's model)
+  kOn,    // direction and per-track parallax estimated from the start
+  kAuto,  // solved at infinity; a score test on that solution decides; if it shows parallax,
+          // solved again from there with the parallax terms
+};
+
+struct BundleParallaxOptions {
+  BundleParallax mode = BundleParallax::kOff;
+  // kOn: the direction's start, camera axes (non-zero, normalised internally).
+  Eigen::Vector3d initial_direction = Eigen::Vector3d::UnitZ();
+  // kAuto's test (docs/bundle.md): per track the score of a translation of the camera centre at
+  // the rays-at-infinity solution, each track's statistic capped at track_score_cap (a chi-square
+  // with 3 degrees of freedom under no parallax) so that no mismatch dominates; parallax is shown
+  // when the largest eigenvalue of the whitened score scatter (1 under no parallax) is at least
+  // min_strength and at least min_anisotropy times the middle one (a mismatch points anywhere,
+  // parallax along one direction). At least min_tracks tracks are needed.
+  double track_score_cap = 25.0;
+  double min_strength = 3.0;
+  double min_anisotropy = 2.0;
+  int min_tracks = 20;
 };
 
 struct RotatingBundleOptions {
@@ -175,6 +216,9 @@ struct RotatingBundleOptions {
   // The head's geometry instead of free rotations (see BundleHeadOptions); nullopt: not used.
   std::optional<BundleHeadOptions> head;
 
+  // A camera centre off the rotation centre (default off: rays at infinity).
+  BundleParallaxOptions parallax;
+
   int max_iterations = 100;
   double function_tolerance = 1e-14;
   double gradient_tolerance = 1e-14;
@@ -216,6 +260,29 @@ struct EncoderCorrection {
   double tilt_offset_deg = 0.0;
 };
 
+// kAuto's score test on the rays-at-infinity solution (BundleParallaxOptions).
+struct BundleParallaxTest {
+  bool run = false;
+  int tracks = 0;           // tracks that entered it
+  double strength = 0.0;    // largest eigenvalue of the whitened score scatter (1: no parallax)
+  double anisotropy = 0.0;  // largest / middle eigenvalue
+  bool detected = false;
+};
+
+struct BundleParallaxResult {
+  bool estimated = false;  // the final solve had the parallax terms
+  BundleParallaxTest test;
+  // When estimated: the offset's unit direction in camera axes and its standard deviation
+  // (degrees; nullopt when undetermined, listed in `unobservable` as "parallax_direction").
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();
+  std::optional<double> direction_sd_deg;
+  // Per point, |offset| / distance (0 when not estimated): the offset in metres is q times the
+  // point's distance from the rotation centre, if some distance is known.
+  std::vector<double> parallax;
+  double max_parallax = 0.0;     // over the used tracks
+  double median_parallax = 0.0;
+};
+
 struct RotatingBundleResult {
   // With options.head: the solved head, and per term its stddev or why it has none (held, or
   // left undetermined by the poses: the reason names what it cannot be told from).
@@ -227,9 +294,11 @@ struct RotatingBundleResult {
   std::vector<IntrinsicsStddev> stddev;
   std::vector<BundleFrameResult> frames;       // per frame, same order as the problem
   std::vector<Eigen::Vector3d> rays;           // per point, unit, reference frame
+  BundleParallaxResult parallax;
   EncoderCorrection encoder;
   // Parameters the motion (and priors) leave undetermined, each name once, from:
-  // "focal", "fx", "fy", "skew", "principal_point", "distortion", "rotation". ("focal" replaces
+  // "focal", "fx", "fy", "skew", "principal_point", "distortion", "rotation",
+  // "parallax_direction". ("focal" replaces
   // fx/fy when square pixels tie them.)
   std::vector<std::string> unobservable;
   double rms_px = 0.0;           // RMS of the reprojection residuals (per coordinate), final

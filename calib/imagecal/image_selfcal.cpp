@@ -234,6 +234,9 @@ selfcal::Options ImageSolveOptions() {
   o.loss_scale_px = 2.0;
   o.head_rotation_model = true;
   o.reject_outlier_tracks = true;
+  // Real frames have parallax (a lens off the rotation axes, a scene at a few metres): the bundle
+  // tests for it on its first solution and models it when the data show it (docs/bundle.md).
+  o.parallax = BundleParallax::kAuto;
   // Image measurements carry noise of a fraction of a pixel, so iterating until the cost changes
   // by less than 1e-10 of itself moves no parameter by a measurable amount; Ceres' own default
   // (1e-14) is for exact synthetic data.

@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <numeric>
 
@@ -222,6 +223,7 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
   bo.parameter_tolerance = options.parameter_tolerance;
   bo.num_threads = std::max(1, options.num_threads);
   bo.robust_covariance = options.robust_covariance;
+  bo.parallax.mode = options.parallax;
 
   auto solved = SolveRotatingBundle(bp, bo);
   if (!solved) return RefineFailure(p, m, solved.error().ToString());
@@ -247,6 +249,14 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
       for (size_t k = 0; k < again.frames.size(); ++k) again.frames[k].ref_from_cam = solved->frames[k].ref_from_cam;
       RotatingBundleOptions bo2 = bo;
       if (sigma_px > 0.0) bo2.principal_point_prior_noise_px = sigma_px;
+      // The first solve's verdict on parallax stands: modelled from its solution, or not at all.
+      if (solved->parallax.estimated) {
+        bo2.parallax.mode = BundleParallax::kOn;
+        bo2.parallax.initial_direction = solved->parallax.direction;
+        again.initial_parallax = solved->parallax.parallax;
+      } else {
+        bo2.parallax.mode = BundleParallax::kOff;
+      }
       auto second = SolveRotatingBundle(again, bo2);
       if (second) {
         // Iterations of both solves count against the limit the caller set.
@@ -291,6 +301,19 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
     if (!sd.cx || !sd.cy || *sd.cx > 0.5 * pp_sigma || *sd.cy > 0.5 * pp_sigma) r.prior_dominated.push_back("principal_point");
   }
   r.termination = br.termination;
+  if (br.parallax.estimated) {
+    const Eigen::Vector3d& u = br.parallax.direction;
+    char text[320];
+    std::snprintf(text, sizeof text,
+                  "parallax: the camera centre is off the rotation centre, modelled (offset direction (%.3f, %.3f, "
+                  "%.3f) in camera axes%s; offset / distance up to %.2g, median %.2g over the tracks)",
+                  u.x(), u.y(), u.z(),
+                  br.parallax.direction_sd_deg
+                      ? (", sd " + std::to_string(*br.parallax.direction_sd_deg).substr(0, 5) + " deg").c_str()
+                      : ", direction undetermined",
+                  br.parallax.max_parallax, br.parallax.median_parallax);
+    r.warnings.push_back(text);
+  }
   if (br.priors_outvoted)
     r.warnings.push_back("the hardware angles disagree grossly with the images: their priors were outvoted");
   if (!br.converged) r.warnings.push_back("the bundle did not converge: " + br.termination);

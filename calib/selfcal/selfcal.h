@@ -94,6 +94,9 @@ struct Options {
   bool reject_outlier_tracks = true;
   double outlier_sigmas = 4.0;
   double outlier_floor_px = 1.0;
+  // The bundle's camera centre off the rotation centre (RotatingBundleOptions::parallax): kAuto
+  // tests the first solve for parallax and, when shown, models it from then on.
+  BundleParallax parallax = BundleParallax::kOff;
   // auto only: report the best closed form and stop (the start the bundle would refine).
   bool stop_at_closed_form = false;
   // Ceres' stopping rules and threads for the bundle.

@@ -61,13 +61,11 @@ Outcome Solve(const SyntheticSetOptions& set_options, const ImageSelfCalOptions&
 // 800x600 at 1100 px, principal point 12 px off centre, k1 -0.15 of model (6); a backdrop at 50 m
 // and 14 planes at 3-25 m; the camera centre 5 cm off the rotation centre (mostly forward, as
 // a lens in front of the tilt axis).
-// Disabled: the pipeline fails it. Measured: focal -2.5%, principal point (+4.7, +7.4) px with
-// reported sds of (0.39, 0.44) px; with the backdrop alone, (-0.24, +0.56) px against sds of
-// 0.03 px. A lateral centre offset o seen against surfaces at depth D is, to first order, a
-// principal point shifted by -f o / D, which a bundle of rays at infinity cannot tell apart, so
-// its covariance cannot show it either: the bundle needs the centre offset and per-track depth
-// (docs/imagecal.md).
-TEST(ImageSelfCalDifficultSets, DISABLED_ParallaxFromAnOffsetCentreInASceneAtThreeToFiftyMetres) {
+// A lateral centre offset o seen against surfaces at depth D is, to first order, a principal point
+// shifted by -f o / D, and the forward part a focal length scaled by 1 + o_z / D: the bundle's
+// parallax terms (docs/bundle.md) are what make this set solvable (measured without them: focal
+// -2.5%, principal point (+4.7, +7.4) px against reported sds of (0.39, 0.44) px).
+TEST(ImageSelfCalDifficultSets, ParallaxFromAnOffsetCentreInASceneAtThreeToFiftyMetres) {
   SyntheticSetOptions so;
   so.image_size = {800, 600};
   SyntheticZoomSetting s;
