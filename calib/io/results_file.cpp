@@ -137,6 +137,19 @@ std::string ResultsToJson(const ResultsFile& file) {
     for (const LeftOutFrame& l : r.left_out) left_out.push_back(ojson{{"id", l.id}, {"reason", l.reason}});
     jr["left_out"] = std::move(left_out);
     if (r.termination) jr["termination"] = *r.termination;
+    if (r.parallax) {
+      const ParallaxReport& pa = *r.parallax;
+      ojson jp = {{"estimated", pa.estimated},
+                  {"test_strength", NumberOrNull(pa.test_strength, false)},
+                  {"test_anisotropy", NumberOrNull(pa.test_anisotropy, false)}};
+      if (pa.direction) jp["direction"] = {(*pa.direction)[0], (*pa.direction)[1], (*pa.direction)[2]};
+      if (pa.estimated) {
+        jp["direction_sd_deg"] = pa.direction_sd_deg ? ojson(*pa.direction_sd_deg) : ojson(nullptr);
+        jp["max_offset_over_distance"] = NumberOrNull(pa.max_offset_over_distance, false);
+        jp["median_offset_over_distance"] = NumberOrNull(pa.median_offset_over_distance, false);
+      }
+      jr["parallax"] = std::move(jp);
+    }
     if (!r.warnings.empty()) jr["warnings"] = r.warnings;
     results.push_back(std::move(jr));
   }
@@ -245,6 +258,28 @@ Result<ResultsFile> ParseResults(std::string_view json_text) {
     if (jr.contains("distortion")) r.distortion = ParseDistortion(jr["distortion"], prefix, "distortion.", &errors);
     if (jr.contains("termination"))
       r.termination = internal::GetString(jr["termination"], prefix, "termination", &errors);
+    if (jr.contains("parallax") && jr["parallax"].is_object()) {
+      const json& jp = jr["parallax"];
+      ParallaxReport pa;
+      const auto number = [&](const char* key) -> double {
+        if (!jp.contains(key) || jp[key].is_null()) return 0.0;
+        return internal::GetNumber(jp[key], prefix, std::string("parallax.") + key, &errors).value_or(0.0);
+      };
+      pa.estimated = jp.contains("estimated") && jp["estimated"].is_boolean() && jp["estimated"].get<bool>();
+      pa.test_strength = number("test_strength");
+      pa.test_anisotropy = number("test_anisotropy");
+      if (jp.contains("direction") && jp["direction"].is_array() && jp["direction"].size() == 3) {
+        std::array<double, 3> d{};
+        for (size_t i = 0; i < 3; ++i)
+          d[i] = internal::GetNumber(jp["direction"][i], prefix, "parallax.direction", &errors).value_or(0.0);
+        pa.direction = d;
+      }
+      if (jp.contains("direction_sd_deg") && !jp["direction_sd_deg"].is_null())
+        pa.direction_sd_deg = internal::GetNumber(jp["direction_sd_deg"], prefix, "parallax.direction_sd_deg", &errors);
+      pa.max_offset_over_distance = number("max_offset_over_distance");
+      pa.median_offset_over_distance = number("median_offset_over_distance");
+      r.parallax = pa;
+    }
     if (jr.contains("prior_dominated") && jr["prior_dominated"].is_array())
       for (const json& n : jr["prior_dominated"])
         if (n.is_string()) r.prior_dominated.push_back(n.get<std::string>());

@@ -5,6 +5,7 @@
 // Hartley solvers.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -44,6 +45,20 @@ struct LeftOutFrame {
   std::string reason;
 };
 
+// What the bundle found of a camera centre off the rotation centre (docs/bundle.md, "Parallax").
+struct ParallaxReport {
+  bool estimated = false;  // modelled in the final solve
+  // The score test on the first solve (strength 1 and anisotropy about 1 without parallax).
+  double test_strength = 0.0;
+  double test_anisotropy = 0.0;
+  // When estimated: the offset's unit direction in camera axes, its sd, and offset / distance
+  // over the tracks (the offset in metres is that times a known distance).
+  std::optional<std::array<double, 3>> direction;
+  std::optional<double> direction_sd_deg;
+  double max_offset_over_distance = 0.0;
+  double median_offset_over_distance = 0.0;
+};
+
 struct ProblemResult {
   std::string id;
   bool ok = false;
@@ -62,6 +77,8 @@ struct ProblemResult {
   // Parameters whose estimate is mostly the prior's (e.g. "principal_point": the data cannot pin
   // it, the weak prior around the image centre holds it).
   std::vector<std::string> prior_dominated;
+  // Bundle methods that tested for parallax (written as "parallax").
+  std::optional<ParallaxReport> parallax;
 
   // "ok", "not-converged" or "error".
   std::string_view Status() const { return !ok ? "error" : converged ? "ok" : "not-converged"; }

@@ -227,6 +227,7 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
 
   auto solved = SolveRotatingBundle(bp, bo);
   if (!solved) return RefineFailure(p, m, solved.error().ToString());
+  const BundleParallaxTest first_test = solved->parallax.test;
   int removed = 0;
   // The second solve, from the first's solution: without the tracks it cannot explain, and with
   // the principal point prior weighed against the noise the first solve measured.
@@ -301,6 +302,19 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
     if (!sd.cx || !sd.cy || *sd.cx > 0.5 * pp_sigma || *sd.cy > 0.5 * pp_sigma) r.prior_dominated.push_back("principal_point");
   }
   r.termination = br.termination;
+  if (options.parallax != BundleParallax::kOff) {
+    io::ParallaxReport pa;
+    pa.estimated = br.parallax.estimated;
+    pa.test_strength = first_test.strength;
+    pa.test_anisotropy = first_test.anisotropy;
+    if (br.parallax.estimated) {
+      pa.direction = std::array<double, 3>{br.parallax.direction.x(), br.parallax.direction.y(), br.parallax.direction.z()};
+      pa.direction_sd_deg = br.parallax.direction_sd_deg;
+      pa.max_offset_over_distance = br.parallax.max_parallax;
+      pa.median_offset_over_distance = br.parallax.median_parallax;
+    }
+    r.parallax = pa;
+  }
   if (br.parallax.estimated) {
     const Eigen::Vector3d& u = br.parallax.direction;
     char text[320];
