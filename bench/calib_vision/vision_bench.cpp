@@ -51,8 +51,12 @@ const Pair& FramePair() {
   return *p;
 }
 
+// The render benchmarks run on one thread (FrameSpec::threads = 1): Google Benchmark's CPU time is
+// that of the benchmark's own thread, so bands on other threads would not be counted, and the
+// target is the CPU of one core.
 void BM_RenderFrame640x480(benchmark::State& state) {
   FrameSpec s = Spec(10.0, 5.0, 0);
+  s.threads = 1;
   s.supersample = static_cast<int>(state.range(0));
   if (state.range(1) != 0) {
     s.distortion.model = DistortionModel::kPoly;
@@ -77,6 +81,7 @@ void BM_RenderNewView640x480(benchmark::State& state) {
   auto made = FrameRenderer::Create(so);
   if (!made) std::abort();
   FrameSpec s = Spec(0.0, 0.0, 0);
+  s.threads = 1;
   s.intrinsics = Intrinsics::SquarePixels(static_cast<double>(state.range(0)), 327.0, 233.0);
   int k = 0;
   for (auto _ : state) {
