@@ -199,7 +199,11 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     extra["total"] = total;
     emit(std::move(extra));
   };
+  // The return home after the last setting runs on a thread of its own while the job finishes its
+  // solves (return_home below); whatever ends the job waits for it first.
+  std::future<void> homing;
   auto fail = [&](Error why) {
+    if (homing.valid()) homing.wait();
     record_timing();
     out.state = cancel ? JobOutcome::State::kCancelled : JobOutcome::State::kFailed;
     out.error = cancel ? kCancelledError : std::move(why);
@@ -302,7 +306,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
 
   // However the job ends, the head goes back where it was and settles there (bounded), so that the
   // next command sees it home.
-  auto return_home = [&] {
+  auto return_home_now = [&] {
     drivers::AbsoluteMove m;
     m.pan_deg = home.pan_deg;
     m.tilt_deg = home.tilt_deg;
@@ -310,6 +314,20 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
     auto r = move_and_settle(m, /*honour_cancel=*/false);
     if (!r)
       PTZCAL_LOG(kLog, kWarning) << "job " << request.id << ": could not return the head to where it was: " << r.error().message;
+  };
+  // Only the job thread calls these; while the head returns, that thread only solves.
+  auto start_return_home = [&] {
+    homing = std::async(std::launch::async, [&, log_job = request.id] {
+      ScopedLogContext log_context(log_job, "");
+      return_home_now();
+    });
+  };
+  auto return_home = [&] {
+    if (homing.valid()) {
+      homing.get();  // under way (or done): that return is the one
+      return;
+    }
+    return_home_now();
   };
   auto abort = [&](Error why) {
     return_home();
@@ -680,7 +698,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         prefetched_step = view_at(zm);
       }
     } else {
-      return_home();
+      start_return_home();
     }
     const auto t_join = SteadyClock::now();
     auto [solved, solve_seconds] = solving.get();
@@ -762,6 +780,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       PTZCAL_LOG(kLog, kWarning) << "job " << request.id << ": no head estimate: " << head.error();
     }
   }
+  return_home();  // waits for the return started after the last setting
   record_timing();
   out.state = JobOutcome::State::kDone;
   return out;
