@@ -4,7 +4,9 @@
 // are drawn from the principal-point prior the bundle uses (centred on the image centre, sigma
 // 3% of the image diagonal), so the prior's share of the reported sd is part of what is tested.
 // Prints a table. Options: --sets N (default 30), --seed S, --noise SIGMA (grey levels, 1.5),
-// --robust-covariance (the bundle's sandwich covariance instead of the Gauss-Newton one).
+// --robust-covariance (the bundle's sandwich covariance instead of the Gauss-Newton one),
+// --no-refine (the detected positions, without the photometric refinement of the matches),
+// --supersample S (the renderer's samples per pixel and axis, default 2).
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -42,13 +44,17 @@ int main(int argc, char** argv) {
   uint64_t seed = 20261217;
   double noise = 1.5;
   bool robust_covariance = false;
+  bool refine_matches = true;
+  int supersample = SyntheticSetOptions{}.supersample;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--sets") && i + 1 < argc) sets = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
     else if (!std::strcmp(argv[i], "--noise") && i + 1 < argc) noise = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--robust-covariance")) robust_covariance = true;
+    else if (!std::strcmp(argv[i], "--no-refine")) refine_matches = false;
+    else if (!std::strcmp(argv[i], "--supersample") && i + 1 < argc) supersample = std::atoi(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: %s [--sets N] [--seed S] [--noise SIGMA] [--robust-covariance]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--sets N] [--seed S] [--noise SIGMA] [--robust-covariance] [--no-refine] [--supersample S]\n", argv[0]);
       return 2;
     }
   }
@@ -71,6 +77,7 @@ int main(int argc, char** argv) {
     s.offsets_fov = GridOffsets(off(rng), off(rng));
     so.settings = {s};
     so.noise_sigma = noise;
+    so.supersample = supersample;
     so.seed = seed + static_cast<uint64_t>(set);
     auto rendered = RenderSyntheticSet(so);
     if (!rendered) {
@@ -79,6 +86,7 @@ int main(int argc, char** argv) {
     }
     ImageSelfCalOptions options;
     options.solve.robust_covariance = robust_covariance;
+    options.refine_matches = refine_matches;
     auto r = SelfCalibrateFromImages(rendered->frames, options);
     if (!r || !r->result.ok || !r->result.converged || !r->bundle || r->bundle->stddev.empty()) {
       std::printf("set %d: failed (%s)\n", set, r ? r->result.error.c_str() : r.error().message.c_str());
@@ -95,13 +103,15 @@ int main(int argc, char** argv) {
     fx.z.push_back((k.fx - s.intrinsics.fx) / *sd.fx);
     cx.z.push_back((k.cx - s.intrinsics.cx) / *sd.cx);
     cy.z.push_back((k.cy - s.intrinsics.cy) / *sd.cy);
-    std::printf("set %2d: f %7.1f (err %+6.3f, sd %6.3f)  cx %6.1f (err %+6.3f, sd %6.3f)  cy %6.1f (err %+6.3f, sd %6.3f)\n",
+    std::printf("set %2d: f %7.1f (err %+6.3f, sd %6.3f)  cx %6.1f (err %+6.3f, sd %6.3f)  cy %6.1f (err %+6.3f, sd %6.3f)  refined %d/%d\n",
                 set, s.intrinsics.fx, k.fx - s.intrinsics.fx, *sd.fx, s.intrinsics.cx, k.cx - s.intrinsics.cx, *sd.cx,
-                s.intrinsics.cy, k.cy - s.intrinsics.cy, *sd.cy);
+                s.intrinsics.cy, k.cy - s.intrinsics.cy, *sd.cy, r->refined_observations,
+                r->refined_observations + r->unrefined_observations);
     std::fflush(stdout);
   }
-  std::printf("\n%d sets (%d failed), %dx%d, noise %.2f, principal points drawn from the prior (sigma %.1f px), %s covariance\n\n",
-              sets, failed, size.width, size.height, noise, pp_sigma, robust_covariance ? "sandwich" : "Gauss-Newton");
+  std::printf("\n%d sets (%d failed), %dx%d, noise %.2f, principal points drawn from the prior (sigma %.1f px), %s covariance, matches %s\n\n",
+              sets, failed, size.width, size.height, noise, pp_sigma, robust_covariance ? "sandwich" : "Gauss-Newton",
+              refine_matches ? "refined by patch alignment" : "as detected (--no-refine)");
   std::printf("| parameter | n | mean of (est - truth) / sd | sd of (est - truth) / sd | target sd 0.75-1.33 |\n");
   std::printf("|---|---|---|---|---|\n");
   const std::pair<const char*, const Stats*> rows[] = {{"fx", &fx}, {"cx", &cx}, {"cy", &cy}};

@@ -14,6 +14,7 @@
 #include <malloc.h>
 #include <time.h>
 
+#include "calib/core/distortion_inverse.h"
 #include "calib/core/rotation.h"
 
 namespace ptzcal::calib {
@@ -221,6 +222,130 @@ io::MatchProblem MatchesOf(std::span<const ImageFrame> frames, const std::vector
     p.pairs.push_back(std::move(pair));
   }
   return p;
+}
+
+// One frame of a solved model: where a pixel of another frame's scene point appears in it.
+struct SolvedView {
+  Intrinsics intrinsics;
+  Distortion distortion;
+  Eigen::Matrix3d ref_from_cam = Eigen::Matrix3d::Identity();
+};
+
+// The pixel of `to` that sees the scene point at `pixel` of `from` (a rotating camera: the point's
+// ray carried from one orientation to the other), or nullopt behind the camera / not invertible.
+std::optional<Eigen::Vector2d> Transfer(const SolvedView& from, const SolvedView& to, const Eigen::Vector2d& pixel) {
+  auto undistorted = UndistortPixel(from.intrinsics, from.distortion, pixel);
+  if (!undistorted) return std::nullopt;
+  const Eigen::Vector3d ray_ref =
+      from.ref_from_cam * from.intrinsics.K().inverse() * undistorted->point.homogeneous();
+  const Eigen::Vector3d x_to = to.intrinsics.K() * (to.ref_from_cam.transpose() * ray_ref);
+  if (!(x_to.z() > 0.0)) return std::nullopt;
+  const Eigen::Vector2d p = DistortPixel(to.intrinsics, to.distortion, x_to.hnormalized());
+  if (!p.allFinite()) return std::nullopt;
+  return p;
+}
+
+struct RefinedMatches {
+  io::MatchProblem problem;
+  int refined = 0;
+  int unrefined = 0;
+};
+
+// Every observation of the solved tracks re-measured against its track's first observation by
+// patch alignment under the solved model (ImageSelfCalOptions::refine_matches), written back into
+// the pairs' rows: a track's observations keep one pixel per frame, so the solver builds the same
+// tracks from the refined rows.
+RefinedMatches RefineMatches(std::span<const ImageFrame> frames, const io::MatchProblem& problem,
+                             const selfcal::Solution& solution, const vision::PatchAlignOptions& align, int threads,
+                             const std::function<bool()>& cancelled) {
+  RefinedMatches out;
+  out.problem = problem;
+  const io::ProblemResult& result = solution.result;
+  const int num_views = static_cast<int>(result.frames.size());
+  std::vector<SolvedView> views(num_views);
+  std::vector<int> input_of(num_views);
+  for (int j = 0; j < num_views; ++j) {
+    const io::FrameResult& f = result.frames[j];
+    views[j].intrinsics = f.intrinsics;
+    views[j].distortion = f.distortion.value_or(result.distortion.value_or(Distortion{}));
+    views[j].ref_from_cam = solution.bundle->frames[j].ref_from_cam;
+    input_of[j] = FrameIndexById(frames, f.id);
+    if (input_of[j] < 0) return out;
+  }
+  std::vector<cv::Mat> grey(frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    if (frames[i].grey.type() == CV_8UC3) cv::cvtColor(frames[i].grey, grey[i], cv::COLOR_BGR2GRAY);
+    else grey[i] = frames[i].grey;
+  }
+  // Observations per track, in frame order; the first is the anchor.
+  const std::vector<BundleObservation>& obs = solution.observations;
+  int num_points = 0;
+  for (const BundleObservation& o : obs) num_points = std::max(num_points, o.point + 1);
+  std::vector<std::vector<int>> of_track(num_points);
+  for (size_t i = 0; i < obs.size(); ++i) of_track[obs[i].point].push_back(static_cast<int>(i));
+  for (auto& t : of_track)
+    std::sort(t.begin(), t.end(), [&](int a, int b) { return obs[a].frame < obs[b].frame; });
+  std::vector<std::optional<Eigen::Vector2d>> refined(obs.size());
+  std::vector<char> aligned(obs.size(), 0);
+  ParallelFor(num_points, threads, [&](int track) {
+    const std::vector<int>& t = of_track[track];
+    if (t.size() < 2 || (cancelled && cancelled())) return;
+    // The template is the anchor's own pixels: centred on the pixel centre nearest the detection
+    // (the anchor's position is arbitrary, only the other observations must see the same point),
+    // so only the targets are interpolated.
+    BundleObservation anchor = obs[t[0]];
+    const Eigen::Vector2d detected_anchor = anchor.pixel;
+    anchor.pixel = (detected_anchor.array().floor() + 0.5).matrix();
+    const SolvedView& va = views[anchor.frame];
+    const cv::Mat& image_a = grey[input_of[anchor.frame]];
+    bool any = false;
+    for (size_t k = 1; k < t.size(); ++k) {
+      const BundleObservation& o = obs[t[k]];
+      const SolvedView& vk = views[o.frame];
+      // The local affine map of the transfer at the anchor (central differences over 1 px).
+      Eigen::Matrix2d a;
+      bool ok = true;
+      for (int axis = 0; axis < 2 && ok; ++axis) {
+        const Eigen::Vector2d e = Eigen::Vector2d::Unit(axis);
+        const auto plus = Transfer(va, vk, anchor.pixel + e), minus = Transfer(va, vk, anchor.pixel - e);
+        ok = plus && minus;
+        if (ok) a.col(axis) = 0.5 * (*plus - *minus);
+      }
+      if (!ok) continue;
+      const Eigen::Vector2d start = o.pixel + a * (anchor.pixel - detected_anchor);
+      const vision::PatchAlignment r = vision::AlignPatch(image_a, anchor.pixel, grey[input_of[o.frame]], start, a, align);
+      if (!r.ok) continue;
+      refined[t[k]] = r.position;
+      aligned[t[k]] = 1;
+      any = true;
+    }
+    if (any) refined[t[0]] = anchor.pixel;
+  });
+  // (input frame, detected pixel) -> refined pixel.
+  std::map<std::tuple<int, double, double>, Eigen::Vector2d> moved;
+  for (size_t i = 0; i < obs.size(); ++i) {
+    if (static_cast<int>(i) != of_track[obs[i].point][0]) ++(aligned[i] ? out.refined : out.unrefined);
+    if (!refined[i]) continue;
+    moved[{input_of[obs[i].frame], obs[i].pixel.x(), obs[i].pixel.y()}] = *refined[i];
+  }
+  // Only matches between re-measured observations are kept: one left at its detection carries
+  // the detector's error, several times the aligned ones' (measured: a third of a solve's focal
+  // error came from the 4% of observations whose alignment was refused), and the robust loss and
+  // the track rejection do not remove it.
+  for (io::MatchPair& pair : out.problem.pairs) {
+    const int a = problem.FrameIndex(pair.from), b = problem.FrameIndex(pair.to);
+    std::vector<Eigen::Vector4d> kept;
+    for (const Eigen::Vector4d& row : pair.points) {
+      const auto ia = moved.find({a, row(0), row(1)}), ib = moved.find({b, row(2), row(3)});
+      if (ia == moved.end() || ib == moved.end()) continue;
+      kept.emplace_back(ia->second.x(), ia->second.y(), ib->second.x(), ib->second.y());
+    }
+    pair.points = std::move(kept);
+  }
+  // A pair left with fewer rows than a homography needs is dropped (its frame may still be
+  // linked through another pair; if not, the solver leaves it out and says so).
+  std::erase_if(out.problem.pairs, [](const io::MatchPair& p) { return p.points.size() < 4; });
+  return out;
 }
 
 }  // namespace
@@ -512,6 +637,16 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
   selfcal::Options solve_options = options.solve;
   if (solve_options.num_threads <= 0) solve_options.num_threads = threads;
   selfcal::Solution solution = selfcal::Solve(out.problem, solve_options);
+  if (options.refine_matches && solution.result.ok && solution.bundle && !solution.observations.empty()) {
+    RefinedMatches refined = RefineMatches(frames, out.problem, solution, options.refinement, threads, options.cancelled);
+    if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
+    if (refined.refined > 0) {
+      out.problem = std::move(refined.problem);
+      solution = selfcal::Solve(out.problem, solve_options);
+    }
+    out.refined_observations = refined.refined;
+    out.unrefined_observations = refined.unrefined;
+  }
   out.result = std::move(solution.result);
   out.bundle = std::move(solution.bundle);
   out.num_tracks = solution.num_tracks;

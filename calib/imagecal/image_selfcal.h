@@ -27,6 +27,7 @@
 #include "calib/io/results_file.h"
 #include "calib/selfcal/selfcal.h"
 #include "calib/vision/features.h"
+#include "calib/vision/patch_alignment.h"
 #include "calib/vision/robust_homography.h"
 
 namespace ptzcal::calib {
@@ -78,6 +79,17 @@ struct ImageSelfCalOptions {
   // every frame has hardware angles, and the inconsistent tracks removed after the first solve.
   selfcal::Options solve = ImageSolveOptions();
 
+  // After the first solve, every observation of every track is measured again photometrically
+  // (vision::AlignPatch): the patch of the track's first observation (lowest frame index), warped
+  // into each other frame by the local affine map of the solved model, aligned there in position,
+  // gain and bias, starting from the detection. Then the refined matches are solved again.
+  // Detected positions carry the detector's own localisation error on each resampled view, which
+  // is smooth over the image and not independent between observations: it biased the focal length
+  // by several of its reported standard deviations. An observation whose alignment fails keeps
+  // its detected position (counted in ImageSelfCalResult::unrefined_observations).
+  bool refine_matches = true;
+  vision::PatchAlignOptions refinement;
+
   // Called between stages and inside long loops, possibly from the worker threads at once (it
   // must be thread-safe); returning true abandons the work (kSolverFailure, "cancelled").
   std::function<bool()> cancelled;
@@ -128,6 +140,10 @@ struct ImageSelfCalResult {
   std::vector<vision::Features> features;  // per input frame
   int num_tracks = 0;
   int num_observations = 0;
+  // With refine_matches: observations of the first solve's tracks re-measured by patch alignment,
+  // and those kept at their detected position (alignment refused; the anchors not counted).
+  int refined_observations = 0;
+  int unrefined_observations = 0;
   ImageSelfCalTiming timing;
 };
 

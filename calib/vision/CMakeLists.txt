@@ -11,7 +11,8 @@ set(PTZCAL_VISION_SRCS
   features.cpp
   homography_fit.cpp
   robust_homography.cpp
-  line_features.cpp)
+  line_features.cpp
+  patch_alignment.cpp)
 # calib/geometry (sorted before vision) provides the DLT (homography_fit.h).
 ptzcal_add_library(ptzcal_calib_vision
   SRCS ${PTZCAL_VISION_SRCS}

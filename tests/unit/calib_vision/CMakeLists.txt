@@ -11,3 +11,6 @@ ptzcal_add_test(calib_vision_homography_test
 ptzcal_add_test(calib_vision_lines_test
   SRCS line_features_test.cpp
   DEPS ptzcal_calib_vision ptzcal_test_support)
+ptzcal_add_test(calib_vision_patch_alignment_test
+  SRCS patch_alignment_test.cpp
+  DEPS ptzcal_calib_vision ptzcal_test_support)
