@@ -245,10 +245,14 @@ std::optional<Eigen::Vector2d> Transfer(const SolvedView& from, const SolvedView
   return p;
 }
 
+// The largest scale ratio between two views at which a match is refined (see RefineMatches).
+constexpr double kMaxRefinementScale = 1.25;
+
 struct RefinedMatches {
   io::MatchProblem problem;
   int refined = 0;
   int unrefined = 0;
+  int across_scale = 0;
 };
 
 // Every observation of the solved tracks re-measured against its track's first observation by
@@ -286,7 +290,7 @@ RefinedMatches RefineMatches(std::span<const ImageFrame> frames, const io::Match
   for (auto& t : of_track)
     std::sort(t.begin(), t.end(), [&](int a, int b) { return obs[a].frame < obs[b].frame; });
   std::vector<std::optional<Eigen::Vector2d>> refined(obs.size());
-  std::vector<char> aligned(obs.size(), 0);
+  std::vector<char> aligned(obs.size(), 0);  // 1: aligned, 2: kept as detected (across scales)
   ParallelFor(num_points, threads, [&](int track) {
     const std::vector<int>& t = of_track[track];
     if (t.size() < 2 || (cancelled && cancelled())) return;
@@ -313,18 +317,41 @@ RefinedMatches RefineMatches(std::span<const ImageFrame> frames, const io::Match
       }
       if (!ok) continue;
       const Eigen::Vector2d start = o.pixel + a * (anchor.pixel - detected_anchor);
+      // Across a change of scale the two patches do not show the same detail (the finer view
+      // resolves what the coarser one blurs), and the alignment is pulled by the difference
+      // (measured: with a 2x zoom between them it shrank the reported sd threefold without
+      // moving the focal length's error). Such an observation keeps its detection, carried with
+      // the anchor.
+      const double scale = std::sqrt(std::abs(a.determinant()));
+      if (!(scale > 1.0 / kMaxRefinementScale && scale < kMaxRefinementScale)) {
+        refined[t[k]] = start;
+        aligned[t[k]] = 2;
+        continue;
+      }
       const vision::PatchAlignment r = vision::AlignPatch(image_a, anchor.pixel, grey[input_of[o.frame]], start, a, align);
       if (!r.ok) continue;
       refined[t[k]] = r.position;
       aligned[t[k]] = 1;
       any = true;
     }
-    if (any) refined[t[0]] = anchor.pixel;
+    if (!any) {
+      // Nothing aligned: a track seen only across scales stays as detected; one whose every
+      // alignment was refused is left out, as refused observations are.
+      bool across = false;
+      for (size_t k = 1; k < t.size(); ++k) across = across || aligned[t[k]] == 2;
+      for (int i : t) refined[i] = across ? std::optional<Eigen::Vector2d>(obs[i].pixel) : std::nullopt;
+      return;
+    }
+    refined[t[0]] = anchor.pixel;
   });
   // (input frame, detected pixel) -> refined pixel.
   std::map<std::tuple<int, double, double>, Eigen::Vector2d> moved;
   for (size_t i = 0; i < obs.size(); ++i) {
-    if (static_cast<int>(i) != of_track[obs[i].point][0]) ++(aligned[i] ? out.refined : out.unrefined);
+    if (static_cast<int>(i) != of_track[obs[i].point][0]) {
+      if (aligned[i] == 1) ++out.refined;
+      else if (aligned[i] == 2) ++out.across_scale;
+      else ++out.unrefined;
+    }
     if (!refined[i]) continue;
     moved[{input_of[obs[i].frame], obs[i].pixel.x(), obs[i].pixel.y()}] = *refined[i];
   }
@@ -646,6 +673,7 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
     }
     out.refined_observations = refined.refined;
     out.unrefined_observations = refined.unrefined;
+    out.detected_observations = refined.across_scale;
   }
   out.result = std::move(solution.result);
   out.bundle = std::move(solution.bundle);

@@ -85,8 +85,9 @@ struct ImageSelfCalOptions {
   // gain and bias, starting from the detection. Then the refined matches are solved again.
   // Detected positions carry the detector's own localisation error on each resampled view, which
   // is smooth over the image and not independent between observations: it biased the focal length
-  // by several of its reported standard deviations. An observation whose alignment fails keeps
-  // its detected position (counted in ImageSelfCalResult::unrefined_observations).
+  // by several of its reported standard deviations. A match with an observation whose alignment
+  // was refused is dropped (ImageSelfCalResult::unrefined_observations counts them); across a
+  // change of scale over 1.25x (zoom groups) observations keep their detections.
   bool refine_matches = true;
   vision::PatchAlignOptions refinement;
 
@@ -140,10 +141,12 @@ struct ImageSelfCalResult {
   std::vector<vision::Features> features;  // per input frame
   int num_tracks = 0;
   int num_observations = 0;
-  // With refine_matches: observations of the first solve's tracks re-measured by patch alignment,
-  // and those kept at their detected position (alignment refused; the anchors not counted).
+  // With refine_matches, observations of the first solve's tracks (the anchors not counted):
+  // re-measured by patch alignment; refused (their matches dropped); kept at their detection
+  // because their view's scale differs from the anchor's by more than 1.25x.
   int refined_observations = 0;
   int unrefined_observations = 0;
+  int detected_observations = 0;
   ImageSelfCalTiming timing;
 };
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "calib/core/distortion_inverse.h"
 #include "calib/imagecal/image_selfcal.h"
 #include "calib/imagecal/synthetic_sets.h"
 
@@ -102,6 +103,69 @@ TEST(ImageSelfCal, FramesWithoutOverlapGiveAClearErrorPerPair) {
   std::printf("%s\n", r.error().message.c_str());
   EXPECT_NE(r.error().message.find("frame0.png-frame1.png"), std::string::npos) << r.error().message;
   EXPECT_NE(r.error().message.find("frame0.png-frame2.png"), std::string::npos) << r.error().message;
+}
+
+// Where the scene point at `pixel` of frame a appears in frame b, from the renderer's truth.
+Eigen::Vector2d TrueTransfer(const vision::FrameGroundTruth& a, const vision::FrameGroundTruth& b,
+                             const Eigen::Vector2d& pixel) {
+  auto undistorted = UndistortPixel(a.intrinsics, a.distortion, pixel);
+  EXPECT_TRUE(undistorted.has_value());
+  const Eigen::Vector3d ray = a.ref_from_cam * a.intrinsics.K().inverse() * undistorted->point.homogeneous();
+  const Eigen::Vector3d x = b.intrinsics.K() * (b.ref_from_cam.transpose() * ray);
+  return DistortPixel(b.intrinsics, b.distortion, x.hnormalized());
+}
+
+// RMS per coordinate, px, of how far each match row's second point is from the true transfer of
+// its first.
+double MatchErrorRms(const io::MatchProblem& p, const SyntheticSet& set) {
+  double sum = 0.0;
+  int n = 0;
+  for (const io::MatchPair& pair : p.pairs) {
+    const int a = p.FrameIndex(pair.from), b = p.FrameIndex(pair.to);
+    for (const Eigen::Vector4d& row : pair.points) {
+      sum += (row.tail<2>() - TrueTransfer(set.truth[a], set.truth[b], row.head<2>())).squaredNorm();
+      n += 2;
+    }
+  }
+  return n > 0 ? std::sqrt(sum / n) : 0.0;
+}
+
+TEST(ImageSelfCal, RefinedMatchesAreCloserToTheTruthAndSoIsTheFocalLength) {
+  // A 720x540 render unlike the mock's default lens (f 1150 px, barrel distortion, principal
+  // point off centre, sensor noise 1.5): the refined matches miss the true transfer by much less
+  // than the detected ones, nearly every observation is re-measured, and the focal length is
+  // closer to the truth.
+  SyntheticSetOptions so;
+  so.image_size = {720, 540};
+  so.noise_sigma = 1.5;
+  so.seed = 77;
+  SyntheticZoomSetting s;
+  s.intrinsics = Intrinsics::SquarePixels(1150.0, 371.0, 256.0);
+  s.distortion = Distortion::Identity(DistortionModel::kPoly);
+  s.distortion.coeffs[0] = -0.12;
+  s.offsets_fov = GridOffsets(0.45, 0.4);
+  so.settings = {s};
+  auto set = RenderSyntheticSet(so);
+  ASSERT_TRUE(set.has_value()) << set.error().message;
+  ImageSelfCalOptions detected;
+  detected.refine_matches = false;
+  auto d = SelfCalibrateFromImages(set->frames, detected);
+  auto r = SelfCalibrateFromImages(set->frames, ImageSelfCalOptions{});
+  ASSERT_TRUE(d.has_value() && r.has_value());
+  ASSERT_TRUE(d->result.ok && r->result.ok);
+  ASSERT_TRUE(d->bundle && r->bundle);
+  EXPECT_EQ(d->refined_observations, 0);
+  EXPECT_GT(r->refined_observations, 9 * r->unrefined_observations);
+  const double rms_detected = MatchErrorRms(d->problem, *set), rms_refined = MatchErrorRms(r->problem, *set);
+  const double err_detected = d->bundle->intrinsics[0].fx - s.intrinsics.fx;
+  const double err_refined = r->bundle->intrinsics[0].fx - s.intrinsics.fx;
+  std::printf("match rows vs the true transfer: %.4f px RMS detected, %.4f refined (%d refined, %d refused); "
+              "focal error %+.4f px detected, %+.4f refined\n",
+              rms_detected, rms_refined, r->refined_observations, r->unrefined_observations, err_detected, err_refined);
+  EXPECT_LT(rms_refined, 0.5 * rms_detected);
+  EXPECT_LT(std::abs(err_refined), std::abs(err_detected));
+  // The refined solve is the same pipeline on the refined matches: every frame kept.
+  EXPECT_EQ(r->result.frames.size(), set->frames.size());
 }
 
 TEST(ImageSelfCal, RejectsMismatchedInput) {
