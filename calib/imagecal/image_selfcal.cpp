@@ -663,18 +663,25 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
   out.problem = MatchesOf(frames, features, registered, size);
   selfcal::Options solve_options = options.solve;
   if (solve_options.num_threads <= 0) solve_options.num_threads = threads;
-  selfcal::Solution solution = selfcal::Solve(out.problem, solve_options);
+  // With the refinement, the first solve only gives the warps between the frames: a 1e-6
+  // relative tolerance moves the model by far less than the alignment can measure.
+  selfcal::Options first_options = solve_options;
+  if (options.refine_matches) {
+    first_options.function_tolerance = std::max(first_options.function_tolerance, 1e-6);
+    first_options.parameter_tolerance = std::max(first_options.parameter_tolerance, 1e-6);
+  }
+  selfcal::Solution solution = selfcal::Solve(out.problem, first_options);
+  const bool first_is_final = !options.refine_matches;
   if (options.refine_matches && solution.result.ok && solution.bundle && !solution.observations.empty()) {
     RefinedMatches refined = RefineMatches(frames, out.problem, solution, options.refinement, threads, options.cancelled);
     if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
-    if (refined.refined > 0) {
-      out.problem = std::move(refined.problem);
-      solution = selfcal::Solve(out.problem, solve_options);
-    }
+    if (refined.refined > 0) out.problem = std::move(refined.problem);
     out.refined_observations = refined.refined;
     out.unrefined_observations = refined.unrefined;
     out.detected_observations = refined.across_scale;
   }
+  // The reported solve always has the solver's own tolerances (also when nothing was refined).
+  if (!first_is_final) solution = selfcal::Solve(out.problem, solve_options);
   out.result = std::move(solution.result);
   out.bundle = std::move(solution.bundle);
   out.num_tracks = solution.num_tracks;

@@ -89,7 +89,11 @@ struct ImageSelfCalOptions {
   // was refused is dropped (ImageSelfCalResult::unrefined_observations counts them); across a
   // change of scale over 1.25x (zoom groups) observations keep their detections.
   bool refine_matches = true;
-  vision::PatchAlignOptions refinement;
+  // The alignment's options; the pipeline uses positions only (the bundle weighs every
+  // observation alike and measures the noise from its residuals), so no covariance by default,
+  // and a step tolerance of 1e-4 px, two orders below the measured alignment errors.
+  vision::PatchAlignOptions refinement{.half_width = 7, .max_iterations = 20, .step_tolerance_px = 1e-4,
+                                       .max_shift_px = 2.0, .compute_covariance = false};
 
   // Called between stages and inside long loops, possibly from the worker threads at once (it
   // must be thread-safe); returning true abandons the work (kSolverFailure, "cancelled").

@@ -186,6 +186,11 @@ PatchAlignment AlignPatch(const cv::Mat& template_image, const Eigen::Vector2d& 
   out.gain = gain;
   out.bias = bias - gain * t_mean;
   if (!converged || (p - target_start).norm() > options.max_shift_px) return out;
+  if (!options.compute_covariance) {
+    out.rms = std::sqrt(cost / n);
+    out.ok = gain > 0.0;
+    return out;
+  }
   // The covariance at the solution, from one more pass. Every pixel of both images carries
   // independent noise of one variance sigma^2 (one sensor); a residual is an interpolation of
   // target pixels minus gain times one of template pixels, so neighbouring residuals share

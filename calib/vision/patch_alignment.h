@@ -31,6 +31,9 @@ struct PatchAlignOptions {
   // A result further than this from the start is refused (the start is a detection that already
   // matched; a larger move means the alignment slid to another structure).
   double max_shift_px = 2.0;
+  // The covariance of the result (PatchAlignment::covariance; zero when off): one more pass over
+  // the patch.
+  bool compute_covariance = true;
 };
 
 struct PatchAlignment {
