@@ -28,6 +28,7 @@
 #include "calib/io/results_file.h"
 #include "calib/selfcal/selfcal.h"
 #include "calib/vision/features.h"
+#include "calib/vision/patch_alignment.h"
 #include "calib/vision/robust_homography.h"
 
 namespace ptzcal::calib {
@@ -83,6 +84,22 @@ struct ImageSelfCalOptions {
   // every frame has hardware angles, and the inconsistent tracks removed after the first solve.
   selfcal::Options solve = ImageSolveOptions();
 
+  // After the first solve, every observation of every track is measured again photometrically
+  // (vision::AlignPatch): the patch of the track's first observation (lowest frame index), warped
+  // into each other frame by the local affine map of the solved model, aligned there in position,
+  // gain and bias, starting from the detection. Then the refined matches are solved again.
+  // Detected positions carry the detector's own localisation error on each resampled view, which
+  // is smooth over the image and not independent between observations: it biased the focal length
+  // by several of its reported standard deviations. A match with an observation whose alignment
+  // was refused is dropped (ImageSelfCalResult::unrefined_observations counts them); across a
+  // change of scale over 1.25x (zoom groups) observations keep their detections.
+  bool refine_matches = true;
+  // The alignment's options; the pipeline uses positions only (the bundle weighs every
+  // observation alike and measures the noise from its residuals), so no covariance by default,
+  // and a step tolerance of 1e-4 px, two orders below the measured alignment errors.
+  vision::PatchAlignOptions refinement{.half_width = 7, .max_iterations = 20, .step_tolerance_px = 1e-4,
+                                       .max_shift_px = 2.0, .compute_covariance = false};
+
   // Called between stages and inside long loops, possibly from the worker threads at once (it
   // must be thread-safe); returning true abandons the work (kSolverFailure, "cancelled").
   std::function<bool()> cancelled;
@@ -133,6 +150,12 @@ struct ImageSelfCalResult {
   std::vector<vision::Features> features;  // per input frame
   int num_tracks = 0;
   int num_observations = 0;
+  // With refine_matches, observations of the first solve's tracks (the anchors not counted):
+  // re-measured by patch alignment; refused (their matches dropped); kept at their detection
+  // because their view's scale differs from the anchor's by more than 1.25x.
+  int refined_observations = 0;
+  int unrefined_observations = 0;
+  int detected_observations = 0;
   ImageSelfCalTiming timing;
 };
 
