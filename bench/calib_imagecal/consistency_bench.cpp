@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
   int sets = 30;
   uint64_t seed = 20261217;
   double noise = 1.5;
-  bool robust_covariance = false;
+  bool robust_covariance = ImageSolveOptions().robust_covariance;  // the image path's default
   bool refine_matches = true;
   int supersample = SyntheticSetOptions{}.supersample;
   for (int i = 1; i < argc; ++i) {
@@ -51,10 +51,11 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
     else if (!std::strcmp(argv[i], "--noise") && i + 1 < argc) noise = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--robust-covariance")) robust_covariance = true;
+    else if (!std::strcmp(argv[i], "--gauss-newton-covariance")) robust_covariance = false;
     else if (!std::strcmp(argv[i], "--no-refine")) refine_matches = false;
     else if (!std::strcmp(argv[i], "--supersample") && i + 1 < argc) supersample = std::atoi(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: %s [--sets N] [--seed S] [--noise SIGMA] [--robust-covariance] [--no-refine] [--supersample S]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--sets N] [--seed S] [--noise SIGMA] [--robust-covariance | --gauss-newton-covariance] [--no-refine] [--supersample S]\n", argv[0]);
       return 2;
     }
   }

@@ -379,6 +379,12 @@ selfcal::Options ImageSolveOptions() {
   // (1e-14) is for exact synthetic data.
   o.function_tolerance = 1e-10;
   o.parameter_tolerance = 1e-10;
+  // The sandwich covariance: a detector's and an alignment's residual errors are not independent
+  // from observation to observation as the Gauss-Newton covariance assumes (they vary smoothly
+  // over the image and its scale), and the consistency bench measured Gauss-Newton sds of the
+  // focal length 1.45-1.65 times too small; the sandwich's are within the 0.75-1.33 target for
+  // fx, cx and cy (docs/imagecal.md, "Consistency of the reported standard deviations").
+  o.robust_covariance = true;
   o.num_threads = 0;
   return o;
 }
