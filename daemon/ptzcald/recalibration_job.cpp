@@ -4,10 +4,7 @@
 #include <chrono>
 #include <cmath>
 
-#include <condition_variable>
 #include <cstdio>
-#include <deque>
-#include <mutex>
 #include <thread>
 
 #include "calib/core/rotation.h"
@@ -15,6 +12,7 @@
 #include "daemon/ptzcald/errors.h"
 #include "daemon/ptzcald/head_motion.h"
 #include "daemon/ptzcald/vision.h"
+#include "daemon/ptzcald/work_queue.h"
 
 namespace ptzcal::daemon {
 namespace {
@@ -28,56 +26,22 @@ int64_t MonotonicNowNs() {
       .count();
 }
 
-// One thread that runs the job's image work (a frame's features) in submission order while the
-// job thread goes on driving the head, so that detection overlaps the next move. Work not begun
-// when it is destroyed is dropped (its future reports a broken promise); the running one finishes.
+// One thread (work_queue.h) that runs the job's image work in submission order while the job
+// thread goes on driving the head, so that detection and solves overlap the next moves; a task's
+// result comes back through a future. Work not begun when it is destroyed is dropped (its future
+// reports a broken promise); the running one finishes.
 class BackgroundWork {
  public:
-  BackgroundWork() : thread_([this] { Run(); }) {}
-  ~BackgroundWork() {
-    {
-      std::lock_guard lock(mutex_);
-      stopping_ = true;
-      tasks_.clear();
-    }
-    cv_.notify_all();
-    thread_.join();
-  }
-  BackgroundWork(const BackgroundWork&) = delete;
-  BackgroundWork& operator=(const BackgroundWork&) = delete;
-
   template <typename F>
   auto Submit(F fn) -> std::future<decltype(fn())> {
     auto task = std::make_shared<std::packaged_task<decltype(fn())()>>(std::move(fn));
     auto future = task->get_future();
-    {
-      std::lock_guard lock(mutex_);
-      tasks_.push_back([task] { (*task)(); });
-    }
-    cv_.notify_one();
+    queue_.Post([task] { (*task)(); });
     return future;
   }
 
  private:
-  void Run() {
-    for (;;) {
-      std::function<void()> task;
-      {
-        std::unique_lock lock(mutex_);
-        cv_.wait(lock, [&] { return stopping_ || !tasks_.empty(); });
-        if (tasks_.empty()) return;
-        task = std::move(tasks_.front());
-        tasks_.pop_front();
-      }
-      task();
-    }
-  }
-
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  std::deque<std::function<void()>> tasks_;
-  bool stopping_ = false;
-  std::thread thread_;  // last: starts once the rest is built
+  WorkQueue queue_;
 };
 
 template <typename T>
