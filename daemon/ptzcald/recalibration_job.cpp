@@ -444,13 +444,9 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
         if (cancel) return abort(kCancelledError);
         drivers::AbsoluteMove zm;
         zm.zoom = target;
-        Result<SettledView> view = MakeError(Errc::kInternal, "no view");
-        if (prefetched_step && steps == 0) {  // its target is this setting's zoom, as here
-          view = std::move(*prefetched_step);
-          prefetched_step.reset();
-        } else {
-          view = view_at(zm);
-        }
+        // The prefetched view's target is this setting's zoom, the first step's.
+        Result<SettledView> view = prefetched_step && steps == 0 ? std::move(*prefetched_step) : view_at(zm);
+        prefetched_step.reset();
         if (!view) return abort(Prefixed(where + ": ", view.error()));
         const calib::ImageSize size{view->frame.grey.width, view->frame.grey.height};
         const auto t_measure = SteadyClock::now();
@@ -616,9 +612,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       if (i == 0 && reuse_reference) {
         input.frames.push_back({ref_frame.grey, ref_pose.pan_deg, ref_pose.tilt_deg, ref_pose.zoom, ref_pose.zoom_raw,
                                 ref_features});
-        std::promise<std::pair<Result<FeaturesHandle>, double>> ready;
-        ready.set_value({Result<FeaturesHandle>(ref_features), 0.0});
-        ring_features.push_back(ready.get_future());
+        ring_features.emplace_back();  // its features are the reference's, already there
         continue;
       }
       drivers::AbsoluteMove m;
@@ -632,6 +626,7 @@ JobOutcome RunRecalibration(const JobRequest& request, DeviceWorker& worker, con
       ring_features.push_back(detect_in_background(frame->grey));
     }
     for (int i = 0; i < total; ++i) {
+      if (!ring_features[i].valid()) continue;
       auto f = await_features(ring_features[i]);
       if (!f) return abort(Prefixed(where + ": frame " + std::to_string(i) + ": ", f.error()));
       input.frames[i].features = std::move(*f);
