@@ -204,11 +204,15 @@ TEST(RotatingBundleParallax, WithoutParallaxTheTestIsSilentAndTheSolveUnchanged)
     std::printf("no parallax, noise %.1f px: test strength %.3f anisotropy %.3f over %d tracks\n", sigma,
                 automatic->parallax.test.strength, automatic->parallax.test.anisotropy, automatic->parallax.test.tracks);
     EXPECT_FALSE(automatic->parallax.estimated);
-    // The same solve (to rounding: Ceres orders blocks by address, so sums differ in the last bits).
-    EXPECT_NEAR(automatic->intrinsics[0].fx, off->intrinsics[0].fx, 1e-9 * off->intrinsics[0].fx);
-    EXPECT_NEAR(automatic->intrinsics[0].cx, off->intrinsics[0].cx, 1e-7);
+    // The same solve, to rounding. Ceres orders blocks by address, so its sums differ in the last
+    // bits between the two solves; on exact data that stays at the last bits, but on noisy data
+    // the flat minimum lets the final iterate move by up to about 1e-6 px (seen: 7.4e-7 px in cx,
+    // depending on heap layout), two millionths of cx's standard deviation. The bound is a
+    // hundred-thousandth of that standard deviation: any real change of the solve is far above it.
     ASSERT_FALSE(off->stddev.empty());
     ASSERT_TRUE(automatic->stddev[0].cx && off->stddev[0].cx);
+    EXPECT_NEAR(automatic->intrinsics[0].fx, off->intrinsics[0].fx, 1e-9 * off->intrinsics[0].fx);
+    EXPECT_NEAR(automatic->intrinsics[0].cx, off->intrinsics[0].cx, sigma == 0.0 ? 1e-7 : 1e-5 * *off->stddev[0].cx);
     EXPECT_NEAR(*automatic->stddev[0].cx, *off->stddev[0].cx, 1e-6 * *off->stddev[0].cx + 1e-12);
     EXPECT_NEAR(automatic->rms_px, off->rms_px, 1e-6 * off->rms_px + 1e-12);
     if (sigma == 0.0) {
