@@ -36,6 +36,16 @@ void Taps(double f, double w[4], double dw[4]) {
   dw[3] = -KeysSlope(2.0 - f);
 }
 
+// The tap weights alone, for a fraction f in [0, 1): Keys' kernel at 1 + f, f, 1 - f, 2 - f in
+// closed form (the same polynomials as KeysWeight, without its branches).
+void Weights(double f, double w[4]) {
+  const double f2 = f * f, f3 = f2 * f;
+  w[0] = -0.5 * f3 + f2 - 0.5 * f;
+  w[1] = 1.5 * f3 - 2.5 * f2 + 1.0;
+  w[2] = -1.5 * f3 + 2.0 * f2 + 0.5 * f;
+  w[3] = 0.5 * f3 - 0.5 * f2;
+}
+
 // Values and gradients of an 8-bit or float image in project pixels, by Keys' cubic convolution:
 // it reproduces the samples at pixel centres and quadratics exactly, and its phase error between
 // samples is far below bilinear interpolation's. That matters here: bilinear interpolation pulls
@@ -92,9 +102,27 @@ class Sampler {
     *c0 = c - 1;
   }
 
+  // Needs Inside(u, v). The value alone: the alignment's inner loop, which needs no gradient
+  // of the target (see AlignPatch).
   double Value(double u, double v) const {
-    double gu = 0.0, gv = 0.0;
-    return ValueAndGradient(u, v, &gu, &gv);
+    const double x = u - 0.5, y = v - 0.5;
+    const int c = static_cast<int>(std::floor(x)), r = static_cast<int>(std::floor(y));
+    double wx[4], wy[4];
+    Weights(x - c, wx);
+    Weights(y - r, wy);
+    double value = 0.0;
+    if (is_float_) {
+      for (int j = 0; j < 4; ++j) {
+        const float* row = m_.ptr<float>(r - 1 + j) + (c - 1);
+        value += wy[j] * (wx[0] * row[0] + wx[1] * row[1] + wx[2] * row[2] + wx[3] * row[3]);
+      }
+    } else {
+      for (int j = 0; j < 4; ++j) {
+        const uint8_t* row = m_.ptr<uint8_t>(r - 1 + j) + (c - 1);
+        value += wy[j] * (wx[0] * row[0] + wx[1] * row[1] + wx[2] * row[2] + wx[3] * row[3]);
+      }
+    }
+    return value;
   }
 
  private:
@@ -149,24 +177,37 @@ PatchAlignment AlignPatch(const cv::Mat& template_image, const Eigen::Vector2d& 
 
   Eigen::Vector2d p = target_start;
   double gain = 1.0, bias = t_mean;
+  // A residual's Jacobian row is (gain g_x, gain g_y, -t, -1) with g and t the template's: the
+  // same in every iteration but for the gain, so J^T J = D M D with M summed once here and
+  // D = diag(gain, gain, 1, 1); each iteration only samples the target.
+  Eigen::Matrix4d m = Eigen::Matrix4d::Zero();
+  for (int k = 0; k < n; ++k)
+    m.selfadjointView<Eigen::Lower>().rankUpdate(Eigen::Vector4d(t_grad[k].x(), t_grad[k].y(), -t[k], -1.0));
+  m = m.selfadjointView<Eigen::Lower>();
+  // Every sample of the patch must stay inside the target: its corners bound the offsets.
+  Eigen::Vector2d offset_min = offset[0], offset_max = offset[0];
+  for (const Eigen::Vector2d& o : offset) offset_min = offset_min.cwiseMin(o), offset_max = offset_max.cwiseMax(o);
   Eigen::Matrix4d info = Eigen::Matrix4d::Zero();
   double cost = 0.0;
   bool converged = false;
   int it = 0;
   for (; it < options.max_iterations; ++it) {
-    info.setZero();
-    Eigen::Vector4d grad = Eigen::Vector4d::Zero();
+    const Eigen::Vector2d lo = p + offset_min, hi = p + offset_max;
+    if (!target.Inside(lo.x(), lo.y()) || !target.Inside(hi.x(), hi.y())) return out;
+    double sum_gx = 0.0, sum_gy = 0.0, sum_t = 0.0, sum_r = 0.0;
     cost = 0.0;
     for (int k = 0; k < n; ++k) {
       const Eigen::Vector2d q = p + offset[k];
-      if (!target.Inside(q.x(), q.y())) return out;
       const double r = target.Value(q.x(), q.y()) - gain * t[k] - bias;
-      const Eigen::Vector4d jrow(gain * t_grad[k].x(), gain * t_grad[k].y(), -t[k], -1.0);
-      info.selfadjointView<Eigen::Lower>().rankUpdate(jrow);
-      grad += jrow * r;
+      sum_gx += t_grad[k].x() * r;
+      sum_gy += t_grad[k].y() * r;
+      sum_t += t[k] * r;
+      sum_r += r;
       cost += r * r;
     }
-    info = info.selfadjointView<Eigen::Lower>();
+    const Eigen::Vector4d grad(gain * sum_gx, gain * sum_gy, -sum_t, -sum_r);
+    const Eigen::Vector4d d(gain, gain, 1.0, 1.0);
+    info = d.asDiagonal() * m * d.asDiagonal();
     Eigen::LDLT<Eigen::Matrix4d> ldlt(info);
     if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12 * info.diagonal().maxCoeff())) return out;
     const Eigen::Vector4d step = -ldlt.solve(grad);
