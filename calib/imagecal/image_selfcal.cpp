@@ -663,10 +663,12 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
   out.problem = MatchesOf(frames, features, registered, size);
   selfcal::Options solve_options = options.solve;
   if (solve_options.num_threads <= 0) solve_options.num_threads = threads;
-  // With the refinement, the first solve only gives the warps between the frames: a 1e-6
-  // relative tolerance moves the model by far less than the alignment can measure.
+  // With the refinement, the first solve only gives the warps between the frames: a preliminary
+  // solve (one bundle pass, no covariance), to a 1e-6 relative tolerance, which moves the model
+  // by far less than the alignment can measure.
   selfcal::Options first_options = solve_options;
   if (options.refine_matches) {
+    first_options.preliminary = true;
     first_options.function_tolerance = std::max(first_options.function_tolerance, 1e-6);
     first_options.parameter_tolerance = std::max(first_options.parameter_tolerance, 1e-6);
   }
@@ -680,8 +682,14 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
     out.unrefined_observations = refined.unrefined;
     out.detected_observations = refined.across_scale;
   }
-  // The reported solve always has the solver's own tolerances (also when nothing was refined).
-  if (!first_is_final) solution = selfcal::Solve(out.problem, solve_options);
+  // The reported solve always has the solver's own tolerances (also when nothing was refined),
+  // and is a full one; it starts where the first ended, which the refined matches move by a
+  // fraction of a pixel.
+  if (!first_is_final) {
+    selfcal::Options final_options = solve_options;
+    final_options.bundle_start = selfcal::BundleStartOf(solution);
+    solution = selfcal::Solve(out.problem, final_options);
+  }
   out.result = std::move(solution.result);
   out.bundle = std::move(solution.bundle);
   out.num_tracks = solution.num_tracks;

@@ -154,6 +154,19 @@ std::vector<bool> InconsistentTracks(const RotatingBundleProblem& bp, const Rota
   return bad;
 }
 
+// The start fits when it is of the same frames, zoom groups and distortion model.
+bool StartFits(const BundleStart& b, const io::MatchProblem& p, const RotatingBundleProblem& bp,
+               DistortionModel model) {
+  if (b.frame_ids.size() != p.frames.size() || b.ref_from_cam.size() != p.frames.size() ||
+      b.intrinsics.size() != bp.groups.size() || b.distortion.size() != bp.groups.size())
+    return false;
+  for (size_t k = 0; k < p.frames.size(); ++k)
+    if (b.frame_ids[k] != p.frames[k].id || !b.ref_from_cam[k].allFinite()) return false;
+  for (size_t g = 0; g < bp.groups.size(); ++g)
+    if (b.distortion[g].model != model || !b.intrinsics[g].IsFinite()) return false;
+  return true;
+}
+
 io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& start,
                             const Options& options, Solution* solution) {
   const Method m = Method::kRotatingBundle;
@@ -193,6 +206,15 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
     bp.frames.push_back(f);
   }
   bp.reference_frame = 0;
+  if (options.bundle_start && StartFits(*options.bundle_start, p, bp, options.distortion)) {
+    const BundleStart& b = *options.bundle_start;
+    for (size_t g = 0; g < bp.groups.size(); ++g) {
+      bp.groups[g].intrinsics = b.intrinsics[g];
+      bp.groups[g].distortion = b.distortion[g];
+    }
+    if (!fix_rotations)
+      for (size_t k = 0; k < bp.frames.size(); ++k) bp.frames[k].ref_from_cam = b.ref_from_cam[k];
+  }
 
   RotatingBundleOptions bo;
   bo.fixed.fx = bo.fixed.fy = options.fixed.focal;
@@ -223,21 +245,34 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
   bo.parameter_tolerance = options.parameter_tolerance;
   bo.num_threads = std::max(1, options.num_threads);
   bo.robust_covariance = options.robust_covariance;
-  bo.parallax.mode = options.parallax;
+  bo.parallax.mode = options.preliminary ? BundleParallax::kOff : options.parallax;
+  bo.compute_uncertainty = !options.preliminary;
 
-  auto solved = SolveRotatingBundle(bp, bo);
+  // With a second solve to follow, the first only measures the noise and finds the tracks it
+  // cannot explain; the second starts from its solution and is the one reported. So the first
+  // stops at a 1e-6 relative change of the cost (far below what moves a residual measurably) and
+  // computes no covariance.
+  const bool two_solves = !options.preliminary && (options.reject_outlier_tracks || bo.principal_point_sigma_px);
+  RotatingBundleOptions bo1 = bo;
+  if (two_solves) {
+    bo1.compute_uncertainty = false;
+    bo1.function_tolerance = std::max(bo.function_tolerance, 1e-6);
+    bo1.parameter_tolerance = std::max(bo.parameter_tolerance, 1e-6);
+  }
+  auto solved = SolveRotatingBundle(bp, bo1);
   if (!solved) return RefineFailure(p, m, solved.error().ToString());
   const BundleParallaxTest first_test = solved->parallax.test;
   int removed = 0;
   // The second solve, from the first's solution: without the tracks it cannot explain, and with
-  // the principal point prior weighed against the noise the first solve measured.
-  if (options.reject_outlier_tracks || bo.principal_point_sigma_px) {
+  // the principal point prior weighed against the noise the first solve measured (when neither
+  // changes anything, it finishes the first to the caller's tolerances).
+  if (two_solves) {
     double sigma_px = 0.0;
     std::vector<bool> bad = InconsistentTracks(bp, *solved, options, &sigma_px);
     if (!options.reject_outlier_tracks) bad.assign(bad.size(), false);
     removed = static_cast<int>(std::count(bad.begin(), bad.end(), true));
     const bool reweigh = bo.principal_point_sigma_px && std::abs(sigma_px - 1.0) > 0.05 && sigma_px > 0.0;
-    if (removed > 0 || reweigh) {
+    {
       RotatingBundleProblem again = bp;
       again.observations.clear();
       for (const BundleObservation& o : bp.observations)
@@ -258,6 +293,7 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
       } else {
         bo2.parallax.mode = BundleParallax::kOff;
       }
+      if (removed == 0 && !reweigh) bo2.principal_point_prior_noise_px = bo.principal_point_prior_noise_px;
       auto second = SolveRotatingBundle(again, bo2);
       if (second) {
         // Iterations of both solves count against the limit the caller set.
@@ -265,7 +301,10 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
         solved = std::move(second);
         bp = std::move(again);
       } else {
+        // The first solve, to the caller's tolerances and with its covariance, is the result.
         removed = 0;
+        solved = SolveRotatingBundle(bp, bo);
+        if (!solved) return RefineFailure(p, m, solved.error().ToString());
       }
     }
   }

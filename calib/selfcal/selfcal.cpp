@@ -533,6 +533,19 @@ Solution Solve(const MatchProblem& p, const Options& options) {
 
 ProblemResult SolveProblem(const MatchProblem& p, const Options& options) { return Solve(p, options).result; }
 
+std::optional<BundleStart> BundleStartOf(const Solution& solution) {
+  if (!solution.result.ok || !solution.bundle || solution.bundle->frames.size() != solution.result.frames.size())
+    return std::nullopt;
+  BundleStart b;
+  for (size_t k = 0; k < solution.result.frames.size(); ++k) {
+    b.frame_ids.push_back(solution.result.frames[k].id);
+    b.ref_from_cam.push_back(solution.bundle->frames[k].ref_from_cam);
+  }
+  b.intrinsics = solution.bundle->intrinsics;
+  b.distortion = solution.bundle->distortion;
+  return b;
+}
+
 Result<io::CameraCalibrationExport> ExportFrame(const ProblemResult& r, std::string_view frame_id,
                                                 const std::string& camera_name, const ImageSize& image_size,
                                                 std::vector<std::string>* warnings) {

@@ -64,6 +64,16 @@ struct FixedParams {
 inline constexpr double kDefaultPrincipalPointSigmaFraction = 0.03;
 double DefaultPrincipalPointSigmaPx(const ImageSize& size);
 
+// The bundle's start taken from an earlier solve of the same frames (Options::bundle_start): the
+// closed forms still choose the zoom groups and what is unobservable, but the bundle starts at
+// these values instead of theirs.
+struct BundleStart {
+  std::vector<std::string> frame_ids;         // the frames, in the problem's order
+  std::vector<Eigen::Matrix3d> ref_from_cam;  // per frame, as RotatingBundleResult::frames
+  std::vector<Intrinsics> intrinsics;         // per zoom group
+  std::vector<Distortion> distortion;         // per zoom group
+};
+
 struct Options {
   Method method = Method::kAuto;
   // Nonlinear methods only: the distortion model estimated (rotating-bundle) and the angle priors.
@@ -106,6 +116,14 @@ struct Options {
   double function_tolerance = 1e-14;
   double parameter_tolerance = 1e-12;
   int num_threads = 1;
+  // A solve whose solution only places the frames for a later pass (the image pipeline measures
+  // its matches again under it): one bundle solve, without the parallax test, the track
+  // rejection, the prior re-weighed by the measured noise, or the covariance (no stddev).
+  bool preliminary = false;
+  // rotating-bundle and auto: start the bundle here. Used only when its frames are the
+  // problem's (after any left out), in order, with as many zoom groups and the same distortion
+  // model; otherwise the bundle starts from the closed form, as without it.
+  std::optional<BundleStart> bundle_start;
 };
 
 // Parses the `--fix` list: comma-separated names from focal, skew, principal-point, distortion,
@@ -125,6 +143,9 @@ struct Solution {
   int num_observations = 0;
   int removed_tracks = 0;  // inconsistent after the first solve (reject_outlier_tracks)
 };
+
+// The start a later solve of the same frames can take from this one (nullopt: no bundle).
+std::optional<BundleStart> BundleStartOf(const Solution& solution);
 
 // Solves one problem: the closed forms on Hartley's chaining of the pairs (calib/geometry/
 // chaining.h), then the bundle on the tracks the pairs make. Never fails as a whole: a problem
