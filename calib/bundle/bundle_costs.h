@@ -167,8 +167,118 @@ struct WithoutSharedIntrinsics {
   Cost cost_;
 };
 
+struct GeneralRotation {
+  static constexpr int kSize = 4;
+  template <typename T>
+  static Eigen::Matrix<T, 3, 3> Of(const T* q) { return QuaternionToMatrix(q); }
+};
+struct PanTiltRotation {
+  static constexpr int kSize = 2;
+  template <typename T>
+  static Eigen::Matrix<T, 3, 3> Of(const T* a) { return OrientationFromPanTiltRoll(a[0], a[1], T(0.0)); }
+};
+
+// The residual of WithoutSharedIntrinsics<ReprojectionCostGeneral or ReprojectionCostPanTilt>
+// (blocks: group intrinsics[5], distortion[3], rotation[Rotation::kSize], ray[3]), its Jacobian by
+// the chain rule instead of one autodiff pass over all 15 (13) parameters: jets only where the
+// formulas depend on a model (the rotation over its own parameters, the distortion over the
+// normalised point and its coefficients), plain 2x3 products elsewhere. The Jacobian evaluation
+// was half of every bundle iteration on images; this is about a third of its cost. The residual
+// alone is computed by the very functor (bit for bit); the derivatives agree with autodiff to
+// rounding (tests/unit/calib_bundle).
+template <class Rotation>
+class ChainRuleReprojection final : public ceres::SizedCostFunction<2, 5, kMaxDistortionCoeffs, Rotation::kSize, 3> {
+ public:
+  ChainRuleReprojection(const IntrinsicsLayout& layout, DistortionModel model, double r2, const Eigen::Vector2d& observed)
+      : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
+
+  bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
+    const double* k = p[0];
+    const double* dist = p[1];
+    const double* rot = p[2];
+    const double* ray = p[3];
+    if (!jacobians) {
+      double pixel[2];
+      if (!ProjectToPixel(layout_, model_, r2_, k, k, dist, Rotation::Of(rot), ray, pixel)) return false;
+      residuals[0] = pixel[0] - observed_(0);
+      residuals[1] = pixel[1] - observed_(1);
+      return true;
+    }
+    constexpr int R = Rotation::kSize;
+    constexpr int C = kMaxDistortionCoeffs;
+    // d = R^T ray and its derivative in the rotation's parameters.
+    using RotJet = ceres::Jet<double, R>;
+    RotJet rj[R];
+    for (int i = 0; i < R; ++i) rj[i] = RotJet(rot[i], i);
+    const Eigen::Matrix<RotJet, 3, 3> r = Rotation::Of(rj);
+    const Eigen::Matrix<RotJet, 3, 1> d_ref{RotJet(ray[0]), RotJet(ray[1]), RotJet(ray[2])};
+    const Eigen::Matrix<RotJet, 3, 1> dj = r.transpose() * d_ref;
+    Eigen::Vector3d d;
+    Eigen::Matrix<double, 3, R> d_by_rot;
+    Eigen::Matrix3d rt;
+    for (int a = 0; a < 3; ++a) {
+      d(a) = dj(a).a;
+      d_by_rot.row(a) = dj(a).v.transpose();
+      for (int b = 0; b < 3; ++b) rt(a, b) = r(b, a).a;
+    }
+    if (!(d(2) > 1e-12)) return false;
+    // The distortion of the normalised point, with its derivatives in (x, y, coefficients).
+    using DistJet = ceres::Jet<double, 2 + C>;
+    const DistJet x(d(0) / d(2), 0), y(d(1) / d(2), 1);
+    DistJet cj[C];
+    for (int i = 0; i < C; ++i) cj[i] = DistJet(dist[i], 2 + i);
+    DistJet xd, yd;
+    DistortNormalized(model_, cj, r2_, x, y, &xd, &yd);
+    const double fx = k[0], fy = layout_.square_pixels ? k[0] : k[1], skew = k[2];
+    residuals[0] = fx * xd.a + skew * yd.a + k[3] - observed_(0);
+    residuals[1] = fy * yd.a + k[4] - observed_(1);
+    // pixel by (x, y, coefficients): the intrinsics' linear map times the distortion's Jacobian.
+    Eigen::Matrix<double, 2, 2 + C> dd;
+    dd.row(0) = xd.v.transpose();
+    dd.row(1) = yd.v.transpose();
+    Eigen::Matrix2d a;
+    a << fx, skew, 0.0, fy;
+    const Eigen::Matrix<double, 2, 2 + C> pixel_by = a * dd;
+    if (jacobians[0]) {
+      Eigen::Map<Eigen::Matrix<double, 2, 5, Eigen::RowMajor>> j(jacobians[0]);
+      j << xd.a, 0.0, yd.a, 1.0, 0.0, 0.0, yd.a, 0.0, 0.0, 1.0;
+      if (layout_.square_pixels) j(1, 0) = yd.a, j(1, 1) = 0.0;
+    }
+    if (jacobians[1]) {
+      Eigen::Map<Eigen::Matrix<double, 2, C, Eigen::RowMajor>> j(jacobians[1]);
+      j = pixel_by.template rightCols<C>();
+    }
+    if (jacobians[2] || jacobians[3]) {
+      Eigen::Matrix<double, 2, 3> xy_by_d;
+      xy_by_d << 1.0 / d(2), 0.0, -x.a / d(2), 0.0, 1.0 / d(2), -y.a / d(2);
+      const Eigen::Matrix<double, 2, 3> pixel_by_d = pixel_by.template leftCols<2>() * xy_by_d;
+      if (jacobians[2]) {
+        Eigen::Map<Eigen::Matrix<double, 2, R, Eigen::RowMajor>> j(jacobians[2]);
+        j = pixel_by_d * d_by_rot;
+      }
+      if (jacobians[3]) {
+        Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> j(jacobians[3]);
+        j = pixel_by_d * rt;
+      }
+    }
+    return true;
+  }
+
+ private:
+  IntrinsicsLayout layout_;
+  DistortionModel model_;
+  double r2_;
+  Eigen::Vector2d observed_;
+};
+
 inline ceres::CostFunction* CreateGeneralUnshared(const IntrinsicsLayout& layout, DistortionModel model,
                                                   double r2, const Eigen::Vector2d& observed) {
+  return new ChainRuleReprojection<GeneralRotation>(layout, model, r2, observed);
+}
+
+// The autodiff form of CreateGeneralUnshared, for the tests' comparison.
+inline ceres::CostFunction* CreateGeneralUnsharedAutoDiff(const IntrinsicsLayout& layout, DistortionModel model,
+                                                          double r2, const Eigen::Vector2d& observed) {
   using F = WithoutSharedIntrinsics<ReprojectionCostGeneral>;
   return new ceres::AutoDiffCostFunction<F, 2, 5, kMaxDistortionCoeffs, 4, 3>(
       new F(ReprojectionCostGeneral(layout, model, r2, observed)));
@@ -176,6 +286,12 @@ inline ceres::CostFunction* CreateGeneralUnshared(const IntrinsicsLayout& layout
 
 inline ceres::CostFunction* CreatePanTiltUnshared(const IntrinsicsLayout& layout, DistortionModel model,
                                                   double r2, const Eigen::Vector2d& observed) {
+  return new ChainRuleReprojection<PanTiltRotation>(layout, model, r2, observed);
+}
+
+// The autodiff form of CreatePanTiltUnshared, for the tests' comparison.
+inline ceres::CostFunction* CreatePanTiltUnsharedAutoDiff(const IntrinsicsLayout& layout, DistortionModel model,
+                                                          double r2, const Eigen::Vector2d& observed) {
   using F = WithoutSharedIntrinsics<ReprojectionCostPanTilt>;
   return new ceres::AutoDiffCostFunction<F, 2, 5, kMaxDistortionCoeffs, 2, 3>(
       new F(ReprojectionCostPanTilt(layout, model, r2, observed)));
@@ -231,17 +347,6 @@ struct ReprojectionCostHeadUnshared {
 // Reprojection with parallax (ProjectWithParallax) for the general and the pan-tilt rotation
 // models: blocks (group intrinsics[5], shared intrinsics[5], distortion[3], rotation[4 or 2],
 // track[4] (ray, parallax), direction[3]).
-struct GeneralRotation {
-  static constexpr int kSize = 4;
-  template <typename T>
-  static Eigen::Matrix<T, 3, 3> Of(const T* q) { return QuaternionToMatrix(q); }
-};
-struct PanTiltRotation {
-  static constexpr int kSize = 2;
-  template <typename T>
-  static Eigen::Matrix<T, 3, 3> Of(const T* a) { return OrientationFromPanTiltRoll(a[0], a[1], T(0.0)); }
-};
-
 template <class Rotation>
 struct ParallaxCost {
   ParallaxCost(const IntrinsicsLayout& layout, DistortionModel model, double r2, const Eigen::Vector2d& observed)

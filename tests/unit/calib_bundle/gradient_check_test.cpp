@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
 #include <sstream>
 #include <random>
 #include <vector>
@@ -155,6 +156,72 @@ TEST(BundleGradientCheck, ReprojectionPanTiltEveryModel) {
       EXPECT_EQ(a[1], b[1]);
     }
   }
+}
+
+// The chain-rule reprojection (the unshared costs the bundle uses) against the autodiff functor
+// it replaces: the same residual bit for bit without Jacobians, and the same residual and
+// Jacobian to rounding with them, for every distortion model, both rotation models, square
+// pixels or not, and with some Jacobian blocks not asked for (constant blocks).
+TEST(BundleGradientCheck, ChainRuleReprojectionMatchesAutoDiff) {
+  std::array<double, 5> k{810.0, 795.0, 1.5, 322.0, 241.0};
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(0.21, Eigen::Vector3d(0.3, 0.9, 0.2).normalized()));
+  // Off the unit sphere on purpose: the functor normalises, and so must the chain rule.
+  std::array<double, 4> quat{1.1 * q.x(), 1.1 * q.y(), 1.1 * q.z(), 1.1 * q.w()};
+  std::array<double, 2> angles{DegToRad(33.0), DegToRad(-27.0)};
+  int compared = 0;
+  for (bool general : {true, false}) {
+    const Eigen::Matrix3d rot = general ? q.toRotationMatrix() : OrientationFromPanTiltRoll(angles[0], angles[1], 0.0);
+    const double* rotation = general ? quat.data() : angles.data();
+    const int rot_size = general ? 4 : 2;
+    for (bool square : {false, true}) {
+      const IntrinsicsLayout layout{{false, false, false, false, false}, square};
+      for (const ModelCase& m : kModels) {
+        std::array<double, kMaxDistortionCoeffs> dist = m.coeffs;
+        for (auto ray : TestRays()) {
+          SCOPED_TRACE(::testing::Message() << (general ? "general " : "pan-tilt ") << ToString(m.model) << " square "
+                                            << square << " ray " << ray[0] << "," << ray[1]);
+          const Eigen::Vector3d r = rot * Eigen::Vector3d(ray[0], ray[1], ray[2]).normalized();
+          std::array<double, 3> ray_ref{r.x(), r.y(), r.z()};
+          const Eigen::Vector2d observed(300.0, 200.0);
+          std::unique_ptr<ceres::CostFunction> chain(
+              general ? bundle_internal::CreateGeneralUnshared(layout, m.model, m.r2, observed)
+                      : bundle_internal::CreatePanTiltUnshared(layout, m.model, m.r2, observed));
+          std::unique_ptr<ceres::CostFunction> autodiff(
+              general ? bundle_internal::CreateGeneralUnsharedAutoDiff(layout, m.model, m.r2, observed)
+                      : bundle_internal::CreatePanTiltUnsharedAutoDiff(layout, m.model, m.r2, observed));
+          const double* params[] = {k.data(), dist.data(), rotation, ray_ref.data()};
+          double ra[2], rb[2];
+          ASSERT_TRUE(chain->Evaluate(params, ra, nullptr) && autodiff->Evaluate(params, rb, nullptr));
+          EXPECT_EQ(ra[0], rb[0]);
+          EXPECT_EQ(ra[1], rb[1]);
+          const int sizes[] = {5, kMaxDistortionCoeffs, rot_size, 3};
+          for (int skip = -1; skip < 4; ++skip) {
+            std::vector<std::vector<double>> ja(4), jb(4);
+            double* pa[4];
+            double* pb[4];
+            for (int b = 0; b < 4; ++b) {
+              ja[b].assign(2 * sizes[b], -7.0);
+              jb[b].assign(2 * sizes[b], -7.0);
+              pa[b] = b == skip ? nullptr : ja[b].data();
+              pb[b] = b == skip ? nullptr : jb[b].data();
+            }
+            ASSERT_TRUE(chain->Evaluate(params, ra, pa) && autodiff->Evaluate(params, rb, pb));
+            EXPECT_NEAR(ra[0], rb[0], 1e-12 * std::abs(rb[0]) + 1e-12);
+            EXPECT_NEAR(ra[1], rb[1], 1e-12 * std::abs(rb[1]) + 1e-12);
+            for (int b = 0; b < 4; ++b) {
+              if (b == skip) continue;
+              double scale = 0.0;
+              for (double v : jb[b]) scale = std::max(scale, std::abs(v));
+              for (int e = 0; e < 2 * sizes[b]; ++e)
+                EXPECT_NEAR(ja[b][e], jb[b][e], 1e-12 * (1.0 + scale)) << "block " << b << " entry " << e;
+              ++compared;
+            }
+          }
+        }
+      }
+    }
+  }
+  EXPECT_EQ(compared, 2 * 2 * static_cast<int>(kModels.size()) * static_cast<int>(TestRays().size()) * 16);
 }
 
 TEST(BundleGradientCheck, AnglePriors) {
