@@ -4,6 +4,7 @@
 
 #include <Eigen/SVD>
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -216,16 +217,20 @@ struct SolvedView {
   Eigen::Matrix3d ref_from_cam = Eigen::Matrix3d::Identity();
 };
 
-// The pixel of `to` that sees the scene point at `pixel` of `from` (a rotating camera: the point's
-// ray carried from one orientation to the other), or nullopt behind the camera / not invertible.
-std::optional<Eigen::Vector2d> Transfer(const SolvedView& from, const SolvedView& to, const Eigen::Vector2d& pixel) {
-  auto undistorted = UndistortPixel(from.intrinsics, from.distortion, pixel);
+// The ray, in the reference frame, of a pixel of a view; nullopt where the distortion cannot be
+// inverted.
+std::optional<Eigen::Vector3d> RayOf(const SolvedView& view, const Eigen::Vector2d& pixel) {
+  auto undistorted = UndistortPixel(view.intrinsics, view.distortion, pixel);
   if (!undistorted) return std::nullopt;
-  const Eigen::Vector3d ray_ref =
-      from.ref_from_cam * from.intrinsics.K().inverse() * undistorted->point.homogeneous();
-  const Eigen::Vector3d x_to = to.intrinsics.K() * (to.ref_from_cam.transpose() * ray_ref);
-  if (!(x_to.z() > 0.0)) return std::nullopt;
-  const Eigen::Vector2d p = DistortPixel(to.intrinsics, to.distortion, x_to.hnormalized());
+  return Eigen::Vector3d(view.ref_from_cam * view.intrinsics.K().inverse() * undistorted->point.homogeneous());
+}
+
+// The pixel of a view that sees a ray of the reference frame (a rotating camera), or nullopt
+// behind the camera.
+std::optional<Eigen::Vector2d> PixelOf(const SolvedView& view, const Eigen::Vector3d& ray_ref) {
+  const Eigen::Vector3d x = view.intrinsics.K() * (view.ref_from_cam.transpose() * ray_ref);
+  if (!(x.z() > 0.0)) return std::nullopt;
+  const Eigen::Vector2d p = DistortPixel(view.intrinsics, view.distortion, x.hnormalized());
   if (!p.allFinite()) return std::nullopt;
   return p;
 }
@@ -287,6 +292,11 @@ RefinedMatches RefineMatches(std::span<const ImageFrame> frames, const io::Match
     anchor.pixel = (detected_anchor.array().floor() + 0.5).matrix();
     const SolvedView& va = views[anchor.frame];
     const cv::Mat& image_a = grey[input_of[anchor.frame]];
+    // The rays of the anchor's neighbours 1 px away (+x, -x, +y, -y), once per track: the local
+    // affine map of the transfer into each other view is then four projections.
+    std::array<std::optional<Eigen::Vector3d>, 4> near_rays;
+    for (int i = 0; i < 4; ++i)
+      near_rays[i] = RayOf(va, anchor.pixel + (i % 2 == 0 ? 1.0 : -1.0) * Eigen::Vector2d::Unit(i / 2));
     bool any = false;
     for (size_t k = 1; k < t.size(); ++k) {
       const BundleObservation& o = obs[t[k]];
@@ -295,8 +305,11 @@ RefinedMatches RefineMatches(std::span<const ImageFrame> frames, const io::Match
       Eigen::Matrix2d a;
       bool ok = true;
       for (int axis = 0; axis < 2 && ok; ++axis) {
-        const Eigen::Vector2d e = Eigen::Vector2d::Unit(axis);
-        const auto plus = Transfer(va, vk, anchor.pixel + e), minus = Transfer(va, vk, anchor.pixel - e);
+        const std::optional<Eigen::Vector3d>& ray_plus = near_rays[2 * axis];
+        const std::optional<Eigen::Vector3d>& ray_minus = near_rays[2 * axis + 1];
+        ok = ray_plus && ray_minus;
+        if (!ok) break;
+        const auto plus = PixelOf(vk, *ray_plus), minus = PixelOf(vk, *ray_minus);
         ok = plus && minus;
         if (ok) a.col(axis) = 0.5 * (*plus - *minus);
       }

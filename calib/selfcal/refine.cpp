@@ -154,6 +154,48 @@ std::vector<bool> InconsistentTracks(const RotatingBundleProblem& bp, const Rota
   return bad;
 }
 
+// A preliminary solve's tracks: every stride-th of many, and then more until every pair of frames
+// that tracks link keeps at least kPairTracks of them (all it has, if fewer: a zoom step, a small
+// overlap), so that every frame is placed as the full set would place it for the alignment's
+// purposes. Point ids dense again.
+std::vector<BundleObservation> ThinnedTracks(const std::vector<BundleObservation>& obs) {
+  constexpr int kTracks = 800;      // kept, about, from a large set
+  constexpr int kPairTracks = 60;   // kept at least, per linked pair of frames
+  int num_points = 0;
+  for (const BundleObservation& o : obs) num_points = std::max(num_points, o.point + 1);
+  const int stride = num_points / kTracks;
+  if (stride < 2) return obs;
+  std::vector<std::vector<int>> frames_of(num_points);
+  for (const BundleObservation& o : obs) frames_of[o.point].push_back(o.frame);
+  std::map<std::pair<int, int>, int> kept_on;
+  std::vector<char> keep(num_points, 0);
+  const auto add = [&](int t) {
+    keep[t] = 1;
+    const std::vector<int>& f = frames_of[t];
+    for (size_t i = 0; i < f.size(); ++i)
+      for (size_t j = i + 1; j < f.size(); ++j) ++kept_on[std::minmax(f[i], f[j])];
+  };
+  for (int t = 0; t < num_points; t += stride) add(t);
+  for (int t = 0; t < num_points; ++t) {
+    if (keep[t]) continue;
+    const std::vector<int>& f = frames_of[t];
+    bool short_pair = false;
+    for (size_t i = 0; i < f.size() && !short_pair; ++i)
+      for (size_t j = i + 1; j < f.size() && !short_pair; ++j) short_pair = kept_on[std::minmax(f[i], f[j])] < kPairTracks;
+    if (short_pair) add(t);
+  }
+  std::vector<int> new_id(num_points, -1);
+  for (int t = 0, n = 0; t < num_points; ++t)
+    if (keep[t]) new_id[t] = n++;
+  std::vector<BundleObservation> out;
+  for (const BundleObservation& o : obs) {
+    if (new_id[o.point] < 0) continue;
+    out.push_back(o);
+    out.back().point = new_id[o.point];
+  }
+  return out;
+}
+
 // The start fits when it is of the same frames, zoom groups and distortion model.
 bool StartFits(const BundleStart& b, const io::MatchProblem& p, const RotatingBundleProblem& bp,
                DistortionModel model) {
@@ -179,6 +221,12 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
   }
   int inconsistent = 0;
   bp.observations = tracks.Observations(&inconsistent);
+  // A preliminary solve places the frames from a subset of many tracks, and hands on all of them.
+  std::vector<BundleObservation> all_tracks;
+  if (options.preliminary) {
+    all_tracks = bp.observations;
+    bp.observations = ThinnedTracks(all_tracks);
+  }
   const std::vector<int> group_of = ZoomGroups(p, start, options.distortion, &bp.groups);
 
   const bool fix_rotations = options.fixed.rotation;
@@ -376,7 +424,7 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
     r.warnings.push_back(std::to_string(removed) + " tracks left out: inconsistent with the first solve, solved again without them");
   if (solution) {
     solution->bundle = br;
-    solution->observations = bp.observations;
+    solution->observations = options.preliminary ? std::move(all_tracks) : bp.observations;
     solution->num_tracks = br.rays.empty() ? 0 : static_cast<int>(br.rays.size()) - removed;
     solution->num_observations = static_cast<int>(bp.observations.size());
     solution->removed_tracks = removed;

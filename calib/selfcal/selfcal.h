@@ -118,7 +118,9 @@ struct Options {
   int num_threads = 1;
   // A solve whose solution only places the frames for a later pass (the image pipeline measures
   // its matches again under it): one bundle solve, without the parallax test, the track
-  // rejection, the prior re-weighed by the measured noise, or the covariance (no stddev).
+  // rejection, the prior re-weighed by the measured noise, or the covariance (no stddev); of
+  // many tracks it solves a subset (every frame pair few tracks link keeps all of its own), and
+  // Solution::observations holds every track (their point ids do not index bundle->rays).
   bool preliminary = false;
   // rotating-bundle and auto: start the bundle here. Used only when its frames are the
   // problem's (after any left out), in order, with as many zoom groups and the same distortion

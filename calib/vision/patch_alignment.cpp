@@ -102,6 +102,14 @@ class Sampler {
     *c0 = c - 1;
   }
 
+  // ValueAndGradient at a pixel centre (u - 1/2 and v - 1/2 integers); needs Inside(u, v).
+  double AtCentre(double u, double v, double* gu, double* gv) const {
+    const int c = static_cast<int>(u - 0.5), r = static_cast<int>(v - 0.5);
+    *gu = 0.5 * (At(r, c + 1) - At(r, c - 1));
+    *gv = 0.5 * (At(r + 1, c) - At(r - 1, c));
+    return At(r, c);
+  }
+
   // Needs Inside(u, v). The value alone: the alignment's inner loop, which needs no gradient
   // of the target (see AlignPatch).
   double Value(double u, double v) const {
@@ -110,19 +118,21 @@ class Sampler {
     double wx[4], wy[4];
     Weights(x - c, wx);
     Weights(y - r, wy);
-    double value = 0.0;
+    // Sums as trees, not chains: this is the alignment's inner loop, and it is bound by the
+    // latency of dependent additions.
+    double rows[4];
     if (is_float_) {
       for (int j = 0; j < 4; ++j) {
         const float* row = m_.ptr<float>(r - 1 + j) + (c - 1);
-        value += wy[j] * (wx[0] * row[0] + wx[1] * row[1] + wx[2] * row[2] + wx[3] * row[3]);
+        rows[j] = (wx[0] * row[0] + wx[1] * row[1]) + (wx[2] * row[2] + wx[3] * row[3]);
       }
     } else {
       for (int j = 0; j < 4; ++j) {
         const uint8_t* row = m_.ptr<uint8_t>(r - 1 + j) + (c - 1);
-        value += wy[j] * (wx[0] * row[0] + wx[1] * row[1] + wx[2] * row[2] + wx[3] * row[3]);
+        rows[j] = (wx[0] * row[0] + wx[1] * row[1]) + (wx[2] * row[2] + wx[3] * row[3]);
       }
     }
-    return value;
+    return (wy[0] * rows[0] + wy[1] * rows[1]) + (wy[2] * rows[2] + wy[3] * rows[3]);
   }
 
  private:
@@ -159,13 +169,18 @@ PatchAlignment AlignPatch(const cv::Mat& template_image, const Eigen::Vector2d& 
   std::vector<double> t(n);
   std::vector<Eigen::Vector2d> offset(n), t_grad(n);
   double t_mean = 0.0;
+  // At pixel centres (the pipeline's anchors) the interpolant is the pixel itself and its
+  // derivative the central difference (Keys' kernel: weights 0, 1, 0, 0 and slopes -1/2, 0, 1/2, 0):
+  // read directly, the same numbers without the taps.
+  const bool at_centres = template_point.x() - 0.5 == std::floor(template_point.x() - 0.5) &&
+                          template_point.y() - 0.5 == std::floor(template_point.y() - 0.5);
   for (int i = 0, k = 0; i < side; ++i) {
     for (int j = 0; j < side; ++j, ++k) {
       const Eigen::Vector2d d(j - h, i - h);
       const Eigen::Vector2d p = template_point + d;
       if (!tmpl.Inside(p.x(), p.y())) return out;
       double gu = 0.0, gv = 0.0;
-      t[k] = tmpl.ValueAndGradient(p.x(), p.y(), &gu, &gv);
+      t[k] = at_centres ? tmpl.AtCentre(p.x(), p.y(), &gu, &gv) : tmpl.ValueAndGradient(p.x(), p.y(), &gu, &gv);
       t_grad[k] = a_inv_t * Eigen::Vector2d(gu, gv);
       t_mean += t[k] / n;
       offset[k] = target_from_template * d;
