@@ -529,5 +529,87 @@ TEST(SelfcalHonestResults, UnobservableParametersAreNullAndNeverExportedAsNumber
   EXPECT_TRUE(jf["results"][0]["frames"][0]["fx"].is_null());
 }
 
+// A preliminary solve (the image path's first, whose solution only places the frames for the
+// refinement of the matches): no covariance, every track handed on, and of many tracks only a
+// subset solved, still placing the frames exactly on exact data.
+TEST(SelfcalTest, PreliminarySolveSolvesASubsetOfManyTracksAndHandsOnAll) {
+  if (!IsAvailable(Method::kRotatingBundle)) GTEST_SKIP() << "rotating-bundle not built";
+  SyntheticProblemOptions o = NoiseFree();
+  o.num_frames = 5;
+  o.zoom_step = 0.0;
+  o.max_angle_deg = 6.0;
+  o.points_per_view = 1000;
+  const SyntheticProblem s = Make(o);
+  Options full;
+  full.method = Method::kAuto;
+  full.distortion = DistortionModel::kPoly;
+  full.square_pixels = true;
+  Options preliminary = full;
+  preliminary.preliminary = true;
+  const Solution a = selfcal::Solve(s.problem, full);
+  const Solution b = selfcal::Solve(s.problem, preliminary);
+  ASSERT_TRUE(a.result.ok && b.result.ok) << a.result.error << b.result.error;
+  ASSERT_TRUE(a.bundle && b.bundle);
+  // Every track handed on, the same ones...
+  ASSERT_EQ(b.observations.size(), a.observations.size());
+  for (size_t i = 0; i < a.observations.size(); ++i) {
+    EXPECT_EQ(b.observations[i].frame, a.observations[i].frame);
+    EXPECT_EQ(b.observations[i].point, a.observations[i].point);
+  }
+  // ...of which the bundle solved fewer than half (about 800 of the tracks here).
+  EXPECT_GT(a.bundle->rays.size(), 1600u);
+  EXPECT_LT(2 * b.bundle->rays.size(), a.bundle->rays.size());
+  // No covariance, and the frames placed as exactly as by the full solve.
+  EXPECT_FALSE(b.result.frames[0].stddev.has_value());
+  EXPECT_TRUE(a.result.frames[0].stddev.has_value());
+  ExpectRecovers(b.result, s.truth, 1e-7);
+}
+
+// A bundle start from an earlier solve of the same frames is taken (the bundle needs fewer
+// iterations from it) and ends where a cold solve ends; a start of other frames is ignored.
+TEST(SelfcalTest, BundleStartIsTakenOnlyWhenItFitsAndChangesNothingButTheStart) {
+  if (!IsAvailable(Method::kRotatingBundle)) GTEST_SKIP() << "rotating-bundle not built";
+  SyntheticProblemOptions o;
+  o.noise_px = 0.3;
+  o.seed = 5;
+  o.num_frames = 4;
+  o.zoom_step = 0.0;
+  o.max_angle_deg = 8.0;
+  o.points_per_view = 200;
+  const SyntheticProblem s = Make(o);
+  Options cold;
+  cold.method = Method::kAuto;
+  cold.distortion = DistortionModel::kPoly;
+  cold.square_pixels = true;
+  cold.function_tolerance = 1e-12;
+  cold.parameter_tolerance = 1e-12;
+  const Solution first = selfcal::Solve(s.problem, cold);
+  ASSERT_TRUE(first.result.ok && first.bundle) << first.result.error;
+  const std::optional<BundleStart> start = BundleStartOf(first);
+  ASSERT_TRUE(start.has_value());
+  ASSERT_EQ(start->frame_ids.size(), s.problem.frames.size());
+
+  Options warm = cold;
+  warm.bundle_start = start;
+  const Solution again = selfcal::Solve(s.problem, warm);
+  ASSERT_TRUE(again.result.ok && again.bundle) << again.result.error;
+  EXPECT_LT(again.bundle->iterations, first.bundle->iterations);
+  ASSERT_TRUE(first.result.frames[0].stddev && first.result.frames[0].stddev->fx);
+  const double sd = *first.result.frames[0].stddev->fx;
+  EXPECT_NEAR(again.result.frames[0].intrinsics.fx, first.result.frames[0].intrinsics.fx, 1e-4 * sd);
+  EXPECT_NEAR(again.result.frames[0].intrinsics.cx, first.result.frames[0].intrinsics.cx, 1e-3);
+
+  // Another set of frames (a renamed one): the start does not fit and the solve is the cold one.
+  Options other = cold;
+  other.bundle_start = start;
+  other.bundle_start->frame_ids[1] = "not-a-frame";
+  other.bundle_start->intrinsics[0].fx *= 3.0;
+  const Solution ignored = selfcal::Solve(s.problem, other);
+  ASSERT_TRUE(ignored.result.ok && ignored.bundle) << ignored.result.error;
+  EXPECT_EQ(ignored.bundle->iterations, first.bundle->iterations);
+  // The same solve, to rounding (Ceres sums in block-address order).
+  EXPECT_NEAR(ignored.result.frames[0].intrinsics.fx, first.result.frames[0].intrinsics.fx, 1e-9 * 1000.0);
+}
+
 }  // namespace
 }  // namespace ptzcal::calib::selfcal
