@@ -532,18 +532,28 @@ TEST(SelfcalHonestResults, UnobservableParametersAreNullAndNeverExportedAsNumber
 // A preliminary solve (the image path's first, whose solution only places the frames for the
 // refinement of the matches): no covariance, every track handed on, and of many tracks only a
 // subset solved, still placing the frames exactly on exact data.
+// Constant zoom, the image path's model: auto, poly distortion, square pixels.
+SyntheticProblemOptions ConstantZoom(double noise_px, int frames, double max_angle_deg, int points_per_view) {
+  SyntheticProblemOptions o;
+  o.noise_px = noise_px;
+  o.num_frames = frames;
+  o.zoom_step = 0.0;
+  o.max_angle_deg = max_angle_deg;
+  o.points_per_view = points_per_view;
+  return o;
+}
+Options ImageModel() {
+  Options o;
+  o.method = Method::kAuto;
+  o.distortion = DistortionModel::kPoly;
+  o.square_pixels = true;
+  return o;
+}
+
 TEST(SelfcalTest, PreliminarySolveSolvesASubsetOfManyTracksAndHandsOnAll) {
   if (!IsAvailable(Method::kRotatingBundle)) GTEST_SKIP() << "rotating-bundle not built";
-  SyntheticProblemOptions o = NoiseFree();
-  o.num_frames = 5;
-  o.zoom_step = 0.0;
-  o.max_angle_deg = 6.0;
-  o.points_per_view = 1000;
-  const SyntheticProblem s = Make(o);
-  Options full;
-  full.method = Method::kAuto;
-  full.distortion = DistortionModel::kPoly;
-  full.square_pixels = true;
+  const SyntheticProblem s = Make(ConstantZoom(0.0, 5, 6.0, 1000));
+  const Options full = ImageModel();
   Options preliminary = full;
   preliminary.preliminary = true;
   const Solution a = selfcal::Solve(s.problem, full);
@@ -569,18 +579,10 @@ TEST(SelfcalTest, PreliminarySolveSolvesASubsetOfManyTracksAndHandsOnAll) {
 // iterations from it) and ends where a cold solve ends; a start of other frames is ignored.
 TEST(SelfcalTest, BundleStartIsTakenOnlyWhenItFitsAndChangesNothingButTheStart) {
   if (!IsAvailable(Method::kRotatingBundle)) GTEST_SKIP() << "rotating-bundle not built";
-  SyntheticProblemOptions o;
-  o.noise_px = 0.3;
+  SyntheticProblemOptions o = ConstantZoom(0.3, 4, 8.0, 200);
   o.seed = 5;
-  o.num_frames = 4;
-  o.zoom_step = 0.0;
-  o.max_angle_deg = 8.0;
-  o.points_per_view = 200;
   const SyntheticProblem s = Make(o);
-  Options cold;
-  cold.method = Method::kAuto;
-  cold.distortion = DistortionModel::kPoly;
-  cold.square_pixels = true;
+  Options cold = ImageModel();
   cold.function_tolerance = 1e-12;
   cold.parameter_tolerance = 1e-12;
   const Solution first = selfcal::Solve(s.problem, cold);
