@@ -84,31 +84,19 @@ bool ProjectWithParallax(const IntrinsicsLayout& layout, DistortionModel model, 
                             Eigen::Matrix<T, 3, 1>(ref_from_cam.transpose() * d_ref - track[3] * u), pixel);
 }
 
-// Reprojection residual for the general rotation model: blocks
-// (group intrinsics[5], shared intrinsics[5], distortion[3], quaternion[4] (x,y,z,w), ray[3]).
-struct ReprojectionCostGeneral {
-  ReprojectionCostGeneral(const IntrinsicsLayout& layout, DistortionModel model, double r2,
-                          const Eigen::Vector2d& observed)
+// What every reprojection residual below holds (the lens layout and model, the observed pixel),
+// and how each ends: the pixel its projection gave minus the observed one, or false when the
+// point was not in front of the camera.
+struct ReprojectionBase {
+  ReprojectionBase(const IntrinsicsLayout& layout, DistortionModel model, double r2, const Eigen::Vector2d& observed)
       : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
 
   template <typename T>
-  bool operator()(const T* group_k, const T* shared_k, const T* dist, const T* quat, const T* ray,
-                  T* residual) const {
-    T pixel[2];
-    if (!ProjectToPixel(layout_, model_, r2_, group_k, shared_k, dist, QuaternionToMatrix(quat),
-                        ray, pixel)) {
-      return false;
-    }
+  bool ResidualOf(bool projected, const T (&pixel)[2], T* residual) const {
+    if (!projected) return false;
     residual[0] = pixel[0] - T(observed_(0));
     residual[1] = pixel[1] - T(observed_(1));
     return true;
-  }
-
-  static ceres::CostFunction* Create(const IntrinsicsLayout& layout, DistortionModel model,
-                                     double r2, const Eigen::Vector2d& observed) {
-    return new ceres::AutoDiffCostFunction<ReprojectionCostGeneral, 2, 5, 5, kMaxDistortionCoeffs,
-                                           4, 3>(
-        new ReprojectionCostGeneral(layout, model, r2, observed));
   }
 
   IntrinsicsLayout layout_;
@@ -117,93 +105,76 @@ struct ReprojectionCostGeneral {
   Eigen::Vector2d observed_;
 };
 
-// Reprojection residual for the physical pan-tilt head: ref_from_cam = R_y(pan) R_x(tilt); blocks
-// (group intrinsics[5], shared intrinsics[5], distortion[3], angles[2] (pan, tilt; rad), ray[3]).
-struct ReprojectionCostPanTilt {
-  ReprojectionCostPanTilt(const IntrinsicsLayout& layout, DistortionModel model, double r2,
-                          const Eigen::Vector2d& observed)
-      : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
-
-  template <typename T>
-  bool operator()(const T* group_k, const T* shared_k, const T* dist, const T* angles,
-                  const T* ray, T* residual) const {
-    T pixel[2];
-    const Eigen::Matrix<T, 3, 3> r = OrientationFromPanTiltRoll(angles[0], angles[1], T(0.0));
-    if (!ProjectToPixel(layout_, model_, r2_, group_k, shared_k, dist, r, ray, pixel)) {
-      return false;
-    }
-    residual[0] = pixel[0] - T(observed_(0));
-    residual[1] = pixel[1] - T(observed_(1));
-    return true;
-  }
-
-  static ceres::CostFunction* Create(const IntrinsicsLayout& layout, DistortionModel model,
-                                     double r2, const Eigen::Vector2d& observed) {
-    return new ceres::AutoDiffCostFunction<ReprojectionCostPanTilt, 2, 5, 5, kMaxDistortionCoeffs,
-                                           2, 3>(
-        new ReprojectionCostPanTilt(layout, model, r2, observed));
-  }
-
-  IntrinsicsLayout layout_;
-  DistortionModel model_;
-  double r2_;
-  Eigen::Vector2d observed_;
-};
-
-// A reprojection residual without the shared-intrinsics block, for problems in which no
-// intrinsic is shared between zoom groups (IntrinsicsLayout::from_shared all false, e.g. one
-// group): the unused block would still widen every autodiff jet by five derivatives, a quarter
-// of the Jacobian evaluation. Blocks as Cost's minus shared_k.
-template <class Cost>
-struct WithoutSharedIntrinsics {
-  explicit WithoutSharedIntrinsics(Cost cost) : cost_(std::move(cost)) {}
-
-  template <typename T>
-  bool operator()(const T* group_k, const T* dist, const T* rotation, const T* ray, T* residual) const {
-    // shared_k is never read when nothing is shared; group_k stands in for the pointer.
-    return cost_(group_k, group_k, dist, rotation, ray, residual);
-  }
-
-  Cost cost_;
-};
-
-struct GeneralRotation {
+// The rotation models of a frame's orientation block.
+struct GeneralRotation {  // a quaternion (x, y, z, w)
   static constexpr int kSize = 4;
   template <typename T>
   static Eigen::Matrix<T, 3, 3> Of(const T* q) { return QuaternionToMatrix(q); }
 };
-struct PanTiltRotation {
+struct PanTiltRotation {  // the physical head: R_y(pan) R_x(tilt), (pan, tilt) in rad
   static constexpr int kSize = 2;
   template <typename T>
   static Eigen::Matrix<T, 3, 3> Of(const T* a) { return OrientationFromPanTiltRoll(a[0], a[1], T(0.0)); }
 };
 
-// The residual of WithoutSharedIntrinsics<ReprojectionCostGeneral or ReprojectionCostPanTilt>
-// (blocks: group intrinsics[5], distortion[3], rotation[Rotation::kSize], ray[3]), its Jacobian by
-// the chain rule instead of one autodiff pass over all 15 (13) parameters: jets only where the
-// formulas depend on a model (the rotation over its own parameters, the distortion over the
-// normalised point and its coefficients), plain 2x3 products elsewhere. The Jacobian evaluation
-// was half of every bundle iteration on images; this is about a third of its cost. The residual
-// alone is computed by the very functor (bit for bit); the derivatives agree with autodiff to
-// rounding (tests/unit/calib_bundle).
+// Reprojection residual for one rotation model: blocks (group intrinsics[5], shared
+// intrinsics[5], distortion[3], rotation[Rotation::kSize], ray[3]).
+template <class Rotation>
+struct ReprojectionCost : ReprojectionBase {
+  using ReprojectionBase::ReprojectionBase;
+
+  template <typename T>
+  bool operator()(const T* group_k, const T* shared_k, const T* dist, const T* rotation, const T* ray,
+                  T* residual) const {
+    T pixel[2];
+    return ResidualOf(ProjectToPixel(layout_, model_, r2_, group_k, shared_k, dist, Rotation::Of(rotation), ray, pixel),
+                      pixel, residual);
+  }
+
+  static ceres::CostFunction* Create(const IntrinsicsLayout& layout, DistortionModel model, double r2,
+                                     const Eigen::Vector2d& observed) {
+    return new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 5, 5, kMaxDistortionCoeffs, Rotation::kSize, 3>(
+        new ReprojectionCost(layout, model, r2, observed));
+  }
+};
+using ReprojectionCostGeneral = ReprojectionCost<GeneralRotation>;
+using ReprojectionCostPanTilt = ReprojectionCost<PanTiltRotation>;
+
+// Any of the costs here without the shared-intrinsics block, for problems in which no intrinsic
+// is shared between zoom groups (IntrinsicsLayout::from_shared all false, e.g. one group): the
+// unused block would still widen every autodiff jet by five derivatives, a quarter of the
+// Jacobian evaluation. Blocks as Cost's minus shared_k, which is never read when nothing is
+// shared (group_k stands in for the pointer).
+template <class Cost>
+struct Unshared {
+  explicit Unshared(Cost cost) : cost_(std::move(cost)) {}
+  template <typename T, typename... Rest>
+  bool operator()(const T* group_k, Rest... rest) const {
+    return cost_(group_k, group_k, rest...);
+  }
+  Cost cost_;
+};
+
+// The residual of Unshared<ReprojectionCost<Rotation>> (blocks: group intrinsics[5],
+// distortion[3], rotation[Rotation::kSize], ray[3]), its Jacobian by the chain rule instead of one
+// autodiff pass over all 15 (13) parameters: jets only where the formulas depend on a model (the
+// rotation over its own parameters, the distortion over the normalised point and its
+// coefficients), plain 2x3 products elsewhere. The Jacobian evaluation was half of every bundle
+// iteration on images; this is about a third of its cost. The residual alone is computed by the
+// very functor (bit for bit); the derivatives agree with autodiff to rounding
+// (tests/unit/calib_bundle).
 template <class Rotation>
 class ChainRuleReprojection final : public ceres::SizedCostFunction<2, 5, kMaxDistortionCoeffs, Rotation::kSize, 3> {
  public:
   ChainRuleReprojection(const IntrinsicsLayout& layout, DistortionModel model, double r2, const Eigen::Vector2d& observed)
-      : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
+      : cost_(layout, model, r2, observed) {}
 
   bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
     const double* k = p[0];
     const double* dist = p[1];
     const double* rot = p[2];
     const double* ray = p[3];
-    if (!jacobians) {
-      double pixel[2];
-      if (!ProjectToPixel(layout_, model_, r2_, k, k, dist, Rotation::Of(rot), ray, pixel)) return false;
-      residuals[0] = pixel[0] - observed_(0);
-      residuals[1] = pixel[1] - observed_(1);
-      return true;
-    }
+    if (!jacobians) return cost_(k, k, dist, rot, ray, residuals);
     constexpr int R = Rotation::kSize;
     constexpr int C = kMaxDistortionCoeffs;
     // d = R^T ray and its derivative in the rotation's parameters.
@@ -228,10 +199,10 @@ class ChainRuleReprojection final : public ceres::SizedCostFunction<2, 5, kMaxDi
     DistJet cj[C];
     for (int i = 0; i < C; ++i) cj[i] = DistJet(dist[i], 2 + i);
     DistJet xd, yd;
-    DistortNormalized(model_, cj, r2_, x, y, &xd, &yd);
-    const double fx = k[0], fy = layout_.square_pixels ? k[0] : k[1], skew = k[2];
-    residuals[0] = fx * xd.a + skew * yd.a + k[3] - observed_(0);
-    residuals[1] = fy * yd.a + k[4] - observed_(1);
+    DistortNormalized(cost_.model_, cj, cost_.r2_, x, y, &xd, &yd);
+    const double fx = k[0], fy = cost_.layout_.square_pixels ? k[0] : k[1], skew = k[2];
+    residuals[0] = fx * xd.a + skew * yd.a + k[3] - cost_.observed_(0);
+    residuals[1] = fy * yd.a + k[4] - cost_.observed_(1);
     // pixel by (x, y, coefficients): the intrinsics' linear map times the distortion's Jacobian.
     Eigen::Matrix<double, 2, 2 + C> dd;
     dd.row(0) = xd.v.transpose();
@@ -242,7 +213,7 @@ class ChainRuleReprojection final : public ceres::SizedCostFunction<2, 5, kMaxDi
     if (jacobians[0]) {
       Eigen::Map<Eigen::Matrix<double, 2, 5, Eigen::RowMajor>> j(jacobians[0]);
       j << xd.a, 0.0, yd.a, 1.0, 0.0, 0.0, yd.a, 0.0, 0.0, 1.0;
-      if (layout_.square_pixels) j(1, 0) = yd.a, j(1, 1) = 0.0;
+      if (cost_.layout_.square_pixels) j(1, 0) = yd.a, j(1, 1) = 0.0;
     }
     if (jacobians[1]) {
       Eigen::Map<Eigen::Matrix<double, 2, C, Eigen::RowMajor>> j(jacobians[1]);
@@ -265,56 +236,40 @@ class ChainRuleReprojection final : public ceres::SizedCostFunction<2, 5, kMaxDi
   }
 
  private:
-  IntrinsicsLayout layout_;
-  DistortionModel model_;
-  double r2_;
-  Eigen::Vector2d observed_;
+  ReprojectionCost<Rotation> cost_;
 };
 
 inline ceres::CostFunction* CreateGeneralUnshared(const IntrinsicsLayout& layout, DistortionModel model,
                                                   double r2, const Eigen::Vector2d& observed) {
   return new ChainRuleReprojection<GeneralRotation>(layout, model, r2, observed);
 }
-
-// The autodiff form of CreateGeneralUnshared, for the tests' comparison.
-inline ceres::CostFunction* CreateGeneralUnsharedAutoDiff(const IntrinsicsLayout& layout, DistortionModel model,
-                                                          double r2, const Eigen::Vector2d& observed) {
-  using F = WithoutSharedIntrinsics<ReprojectionCostGeneral>;
-  return new ceres::AutoDiffCostFunction<F, 2, 5, kMaxDistortionCoeffs, 4, 3>(
-      new F(ReprojectionCostGeneral(layout, model, r2, observed)));
-}
-
 inline ceres::CostFunction* CreatePanTiltUnshared(const IntrinsicsLayout& layout, DistortionModel model,
                                                   double r2, const Eigen::Vector2d& observed) {
   return new ChainRuleReprojection<PanTiltRotation>(layout, model, r2, observed);
 }
 
-// The autodiff form of CreatePanTiltUnshared, for the tests' comparison.
-inline ceres::CostFunction* CreatePanTiltUnsharedAutoDiff(const IntrinsicsLayout& layout, DistortionModel model,
-                                                          double r2, const Eigen::Vector2d& observed) {
-  using F = WithoutSharedIntrinsics<ReprojectionCostPanTilt>;
-  return new ceres::AutoDiffCostFunction<F, 2, 5, kMaxDistortionCoeffs, 2, 3>(
-      new F(ReprojectionCostPanTilt(layout, model, r2, observed)));
+// The autodiff form of CreateGeneralUnshared / CreatePanTiltUnshared, for the tests' comparison.
+template <class Rotation>
+ceres::CostFunction* CreateUnsharedAutoDiff(const IntrinsicsLayout& layout, DistortionModel model, double r2,
+                                            const Eigen::Vector2d& observed) {
+  using F = Unshared<ReprojectionCost<Rotation>>;
+  return new ceres::AutoDiffCostFunction<F, 2, 5, kMaxDistortionCoeffs, Rotation::kSize, 3>(
+      new F(ReprojectionCost<Rotation>(layout, model, r2, observed)));
 }
 
 // Reprojection through the head's geometry (calib/head/head_model.h): ref_from_cam =
 // HeadBaseFromCam(head, reading); blocks (group intrinsics[5], shared intrinsics[5],
 // distortion[3], reading[2] (the frame's true encoder pan and tilt, rad), head[6], ray[3]).
-struct ReprojectionCostHead {
-  ReprojectionCostHead(const IntrinsicsLayout& layout, DistortionModel model, double r2, const Eigen::Vector2d& observed)
-      : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
+struct ReprojectionCostHead : ReprojectionBase {
+  using ReprojectionBase::ReprojectionBase;
 
   template <typename T>
   bool operator()(const T* group_k, const T* shared_k, const T* dist, const T* reading, const T* head, const T* ray,
                   T* residual) const {
     T pixel[2];
-    if (!ProjectToPixel(layout_, model_, r2_, group_k, shared_k, dist, HeadBaseFromCam(head, reading[0], reading[1]),
-                        ray, pixel)) {
-      return false;
-    }
-    residual[0] = pixel[0] - T(observed_(0));
-    residual[1] = pixel[1] - T(observed_(1));
-    return true;
+    return ResidualOf(ProjectToPixel(layout_, model_, r2_, group_k, shared_k, dist,
+                                     HeadBaseFromCam(head, reading[0], reading[1]), ray, pixel),
+                      pixel, residual);
   }
 
   static ceres::CostFunction* Create(const IntrinsicsLayout& layout, DistortionModel model, double r2,
@@ -322,83 +277,43 @@ struct ReprojectionCostHead {
     return new ceres::AutoDiffCostFunction<ReprojectionCostHead, 2, 5, 5, kMaxDistortionCoeffs, 2, kNumHeadTerms, 3>(
         new ReprojectionCostHead(layout, model, r2, observed));
   }
-
-  IntrinsicsLayout layout_;
-  DistortionModel model_;
-  double r2_;
-  Eigen::Vector2d observed_;
-};
-
-// ReprojectionCostHead without the shared block (see WithoutSharedIntrinsics).
-struct ReprojectionCostHeadUnshared {
-  explicit ReprojectionCostHeadUnshared(ReprojectionCostHead cost) : cost_(std::move(cost)) {}
-  template <typename T>
-  bool operator()(const T* group_k, const T* dist, const T* reading, const T* head, const T* ray, T* residual) const {
-    return cost_(group_k, group_k, dist, reading, head, ray, residual);
+  // Without the shared block (see Unshared).
+  static ceres::CostFunction* CreateUnshared(const IntrinsicsLayout& layout, DistortionModel model, double r2,
+                                             const Eigen::Vector2d& observed) {
+    using F = Unshared<ReprojectionCostHead>;
+    return new ceres::AutoDiffCostFunction<F, 2, 5, kMaxDistortionCoeffs, 2, kNumHeadTerms, 3>(
+        new F(ReprojectionCostHead(layout, model, r2, observed)));
   }
-  static ceres::CostFunction* Create(const IntrinsicsLayout& layout, DistortionModel model, double r2,
-                                     const Eigen::Vector2d& observed) {
-    return new ceres::AutoDiffCostFunction<ReprojectionCostHeadUnshared, 2, 5, kMaxDistortionCoeffs, 2, kNumHeadTerms, 3>(
-        new ReprojectionCostHeadUnshared(ReprojectionCostHead(layout, model, r2, observed)));
-  }
-  ReprojectionCostHead cost_;
 };
 
 // Reprojection with parallax (ProjectWithParallax) for the general and the pan-tilt rotation
 // models: blocks (group intrinsics[5], shared intrinsics[5], distortion[3], rotation[4 or 2],
 // track[4] (ray, parallax), direction[3]).
 template <class Rotation>
-struct ParallaxCost {
-  ParallaxCost(const IntrinsicsLayout& layout, DistortionModel model, double r2, const Eigen::Vector2d& observed)
-      : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
+struct ParallaxCost : ReprojectionBase {
+  using ReprojectionBase::ReprojectionBase;
   template <typename T>
   bool operator()(const T* group_k, const T* shared_k, const T* dist, const T* rotation, const T* track,
                   const T* direction, T* residual) const {
     T pixel[2];
-    if (!ProjectWithParallax(layout_, model_, r2_, group_k, shared_k, dist, Rotation::Of(rotation), track, direction,
-                             pixel))
-      return false;
-    residual[0] = pixel[0] - T(observed_(0));
-    residual[1] = pixel[1] - T(observed_(1));
-    return true;
+    return ResidualOf(ProjectWithParallax(layout_, model_, r2_, group_k, shared_k, dist, Rotation::Of(rotation), track,
+                                          direction, pixel),
+                      pixel, residual);
   }
-  IntrinsicsLayout layout_;
-  DistortionModel model_;
-  double r2_;
-  Eigen::Vector2d observed_;
 };
 
 // Through the head's geometry: blocks (group intrinsics[5], shared intrinsics[5], distortion[3],
 // reading[2], head[6], track[4], direction[3]).
-struct ParallaxCostHead {
-  ParallaxCostHead(const IntrinsicsLayout& layout, DistortionModel model, double r2, const Eigen::Vector2d& observed)
-      : layout_(layout), model_(model), r2_(r2), observed_(observed) {}
+struct ParallaxCostHead : ReprojectionBase {
+  using ReprojectionBase::ReprojectionBase;
   template <typename T>
   bool operator()(const T* group_k, const T* shared_k, const T* dist, const T* reading, const T* head, const T* track,
                   const T* direction, T* residual) const {
     T pixel[2];
-    if (!ProjectWithParallax(layout_, model_, r2_, group_k, shared_k, dist, HeadBaseFromCam(head, reading[0], reading[1]),
-                             track, direction, pixel))
-      return false;
-    residual[0] = pixel[0] - T(observed_(0));
-    residual[1] = pixel[1] - T(observed_(1));
-    return true;
+    return ResidualOf(ProjectWithParallax(layout_, model_, r2_, group_k, shared_k, dist,
+                                          HeadBaseFromCam(head, reading[0], reading[1]), track, direction, pixel),
+                      pixel, residual);
   }
-  IntrinsicsLayout layout_;
-  DistortionModel model_;
-  double r2_;
-  Eigen::Vector2d observed_;
-};
-
-// Any of the costs above without the shared-intrinsics block (see WithoutSharedIntrinsics).
-template <class Cost>
-struct Unshared {
-  explicit Unshared(Cost cost) : cost_(std::move(cost)) {}
-  template <typename T, typename... Rest>
-  bool operator()(const T* group_k, Rest... rest) const {
-    return cost_(group_k, group_k, rest...);
-  }
-  Cost cost_;
 };
 
 enum class ParallaxRotationKind { kGeneral, kPanTilt, kHead };

@@ -529,7 +529,7 @@ Result<void> BundleBuilder::BuildProblem(bool robust_priors) {
                             group_k_[g].data(), shared_k_.data(), dist_[g].data(), rot_[ob.frame].data(), head_.data(),
                             rays_[ob.point].data());
       } else {
-        pr.AddResidualBlock(bundle_internal::ReprojectionCostHeadUnshared::Create(layout_, model, r2, ob.pixel), loss,
+        pr.AddResidualBlock(bundle_internal::ReprojectionCostHead::CreateUnshared(layout_, model, r2, ob.pixel), loss,
                             group_k_[g].data(), dist_[g].data(), rot_[ob.frame].data(), head_.data(),
                             rays_[ob.point].data());
       }

@@ -187,8 +187,8 @@ TEST(BundleGradientCheck, ChainRuleReprojectionMatchesAutoDiff) {
               general ? bundle_internal::CreateGeneralUnshared(layout, m.model, m.r2, observed)
                       : bundle_internal::CreatePanTiltUnshared(layout, m.model, m.r2, observed));
           std::unique_ptr<ceres::CostFunction> autodiff(
-              general ? bundle_internal::CreateGeneralUnsharedAutoDiff(layout, m.model, m.r2, observed)
-                      : bundle_internal::CreatePanTiltUnsharedAutoDiff(layout, m.model, m.r2, observed));
+              general ? bundle_internal::CreateUnsharedAutoDiff<bundle_internal::GeneralRotation>(layout, m.model, m.r2, observed)
+                      : bundle_internal::CreateUnsharedAutoDiff<bundle_internal::PanTiltRotation>(layout, m.model, m.r2, observed));
           const double* params[] = {k.data(), dist.data(), rotation, ray_ref.data()};
           double ra[2], rb[2];
           ASSERT_TRUE(chain->Evaluate(params, ra, nullptr) && autodiff->Evaluate(params, rb, nullptr));
