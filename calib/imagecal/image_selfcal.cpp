@@ -210,6 +210,14 @@ io::MatchProblem MatchesOf(std::span<const ImageFrame> frames, const std::vector
   return p;
 }
 
+// A frame's pixels as one grey channel (the frame's own when they already are).
+cv::Mat GreyOf(const cv::Mat& image) {
+  if (image.type() != CV_8UC3) return image;
+  cv::Mat grey;
+  cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  return grey;
+}
+
 // One frame of a solved model: where a pixel of another frame's scene point appears in it.
 struct SolvedView {
   Intrinsics intrinsics;
@@ -267,10 +275,7 @@ RefinedMatches RefineMatches(std::span<const ImageFrame> frames, const io::Match
     if (input_of[j] < 0) return out;
   }
   std::vector<cv::Mat> grey(frames.size());
-  for (size_t i = 0; i < frames.size(); ++i) {
-    if (frames[i].grey.type() == CV_8UC3) cv::cvtColor(frames[i].grey, grey[i], cv::COLOR_BGR2GRAY);
-    else grey[i] = frames[i].grey;
-  }
+  for (size_t i = 0; i < frames.size(); ++i) grey[i] = GreyOf(frames[i].grey);
   // Observations per track, in frame order; the first is the anchor.
   const std::vector<BundleObservation>& obs = solution.observations;
   int num_points = 0;
@@ -302,18 +307,13 @@ RefinedMatches RefineMatches(std::span<const ImageFrame> frames, const io::Match
       const BundleObservation& o = obs[t[k]];
       const SolvedView& vk = views[o.frame];
       // The local affine map of the transfer at the anchor (central differences over 1 px).
+      std::array<std::optional<Eigen::Vector2d>, 4> near;
+      for (int i = 0; i < 4; ++i)
+        if (near_rays[i]) near[i] = PixelOf(vk, *near_rays[i]);
+      if (!near[0] || !near[1] || !near[2] || !near[3]) continue;
       Eigen::Matrix2d a;
-      bool ok = true;
-      for (int axis = 0; axis < 2 && ok; ++axis) {
-        const std::optional<Eigen::Vector3d>& ray_plus = near_rays[2 * axis];
-        const std::optional<Eigen::Vector3d>& ray_minus = near_rays[2 * axis + 1];
-        ok = ray_plus && ray_minus;
-        if (!ok) break;
-        const auto plus = PixelOf(vk, *ray_plus), minus = PixelOf(vk, *ray_minus);
-        ok = plus && minus;
-        if (ok) a.col(axis) = 0.5 * (*plus - *minus);
-      }
-      if (!ok) continue;
+      a.col(0) = 0.5 * (*near[0] - *near[1]);
+      a.col(1) = 0.5 * (*near[2] - *near[3]);
       const Eigen::Vector2d start = o.pixel + a * (anchor.pixel - detected_anchor);
       // Across a change of scale the two patches do not show the same detail (the finer view
       // resolves what the coarser one blurs), and the alignment is pulled by the difference
@@ -453,8 +453,7 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
       progress("features", ++detected, n);
       return;
     }
-    cv::Mat grey = frames[i].grey;
-    if (grey.type() == CV_8UC3) cv::cvtColor(frames[i].grey, grey, cv::COLOR_BGR2GRAY);
+    const cv::Mat grey = GreyOf(frames[i].grey);
     Result<vision::Features> f = MakeError(Errc::kSolverFailure, "feature detection did not run");
     try {
       f = vision::DetectFeatures(grey, options.features);
@@ -679,26 +678,27 @@ Result<ImageSelfCalResult> SelfCalibrateFromImages(std::span<const ImageFrame> f
   // With the refinement, the first solve only gives the warps between the frames: a preliminary
   // solve (one bundle pass, no covariance), to a 1e-6 relative tolerance, which moves the model
   // by far less than the alignment can measure.
-  selfcal::Options first_options = solve_options;
-  if (options.refine_matches) {
+  selfcal::Solution solution;
+  if (!options.refine_matches) {
+    solution = selfcal::Solve(out.problem, solve_options);
+  } else {
+    selfcal::Options first_options = solve_options;
     first_options.preliminary = true;
     first_options.function_tolerance = std::max(first_options.function_tolerance, 1e-6);
     first_options.parameter_tolerance = std::max(first_options.parameter_tolerance, 1e-6);
-  }
-  selfcal::Solution solution = selfcal::Solve(out.problem, first_options);
-  const bool first_is_final = !options.refine_matches;
-  if (options.refine_matches && solution.result.ok && solution.bundle && !solution.observations.empty()) {
-    RefinedMatches refined = RefineMatches(frames, out.problem, solution, options.refinement, threads, options.cancelled);
-    if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
-    if (refined.refined > 0) out.problem = std::move(refined.problem);
-    out.refined_observations = refined.refined;
-    out.unrefined_observations = refined.unrefined;
-    out.detected_observations = refined.across_scale;
-  }
-  // The reported solve always has the solver's own tolerances (also when nothing was refined),
-  // and is a full one; it starts where the first ended, which the refined matches move by a
-  // fraction of a pixel.
-  if (!first_is_final) {
+    solution = selfcal::Solve(out.problem, first_options);
+    if (solution.result.ok && solution.bundle && !solution.observations.empty()) {
+      RefinedMatches refined =
+          RefineMatches(frames, out.problem, solution, options.refinement, threads, options.cancelled);
+      if (cancelled()) return MakeError(Errc::kSolverFailure, "cancelled");
+      if (refined.refined > 0) out.problem = std::move(refined.problem);
+      out.refined_observations = refined.refined;
+      out.unrefined_observations = refined.unrefined;
+      out.detected_observations = refined.across_scale;
+    }
+    // The reported solve always has the solver's own tolerances (also when nothing was refined),
+    // and is a full one; it starts where the first ended, which the refined matches move by a
+    // fraction of a pixel.
     selfcal::Options final_options = solve_options;
     final_options.bundle_start = selfcal::BundleStartOf(solution);
     solution = selfcal::Solve(out.problem, final_options);

@@ -167,21 +167,23 @@ std::vector<BundleObservation> ThinnedTracks(const std::vector<BundleObservation
   if (stride < 2) return obs;
   std::vector<std::vector<int>> frames_of(num_points);
   for (const BundleObservation& o : obs) frames_of[o.point].push_back(o.frame);
+  // Calls fn(pair) for every pair of frames track t links.
+  const auto each_pair = [&](int t, auto&& fn) {
+    const std::vector<int>& f = frames_of[t];
+    for (size_t i = 0; i < f.size(); ++i)
+      for (size_t j = i + 1; j < f.size(); ++j) fn(std::minmax(f[i], f[j]));
+  };
   std::map<std::pair<int, int>, int> kept_on;
   std::vector<char> keep(num_points, 0);
   const auto add = [&](int t) {
     keep[t] = 1;
-    const std::vector<int>& f = frames_of[t];
-    for (size_t i = 0; i < f.size(); ++i)
-      for (size_t j = i + 1; j < f.size(); ++j) ++kept_on[std::minmax(f[i], f[j])];
+    each_pair(t, [&](const std::pair<int, int>& pair) { ++kept_on[pair]; });
   };
   for (int t = 0; t < num_points; t += stride) add(t);
   for (int t = 0; t < num_points; ++t) {
     if (keep[t]) continue;
-    const std::vector<int>& f = frames_of[t];
     bool short_pair = false;
-    for (size_t i = 0; i < f.size() && !short_pair; ++i)
-      for (size_t j = i + 1; j < f.size() && !short_pair; ++j) short_pair = kept_on[std::minmax(f[i], f[j])] < kPairTracks;
+    each_pair(t, [&](const std::pair<int, int>& pair) { short_pair = short_pair || kept_on[pair] < kPairTracks; });
     if (short_pair) add(t);
   }
   std::vector<int> new_id(num_points, -1);
@@ -320,40 +322,37 @@ io::ProblemResult RunBundle(const io::MatchProblem& p, const io::ProblemResult& 
     if (!options.reject_outlier_tracks) bad.assign(bad.size(), false);
     removed = static_cast<int>(std::count(bad.begin(), bad.end(), true));
     const bool reweigh = bo.principal_point_sigma_px && std::abs(sigma_px - 1.0) > 0.05 && sigma_px > 0.0;
-    {
-      RotatingBundleProblem again = bp;
-      again.observations.clear();
-      for (const BundleObservation& o : bp.observations)
-        if (!bad[o.point]) again.observations.push_back(o);
-      again.initial_rays = solved->rays;
-      for (size_t g = 0; g < again.groups.size(); ++g) {
-        again.groups[g].intrinsics = solved->intrinsics[g];
-        again.groups[g].distortion = solved->distortion[g];
-      }
-      for (size_t k = 0; k < again.frames.size(); ++k) again.frames[k].ref_from_cam = solved->frames[k].ref_from_cam;
-      RotatingBundleOptions bo2 = bo;
-      if (sigma_px > 0.0) bo2.principal_point_prior_noise_px = sigma_px;
-      // The first solve's verdict on parallax stands: modelled from its solution, or not at all.
-      if (solved->parallax.estimated) {
-        bo2.parallax.mode = BundleParallax::kOn;
-        bo2.parallax.initial_direction = solved->parallax.direction;
-        again.initial_parallax = solved->parallax.parallax;
-      } else {
-        bo2.parallax.mode = BundleParallax::kOff;
-      }
-      if (removed == 0 && !reweigh) bo2.principal_point_prior_noise_px = bo.principal_point_prior_noise_px;
-      auto second = SolveRotatingBundle(again, bo2);
-      if (second) {
-        // Iterations of both solves count against the limit the caller set.
-        second->iterations += solved->iterations;
-        solved = std::move(second);
-        bp = std::move(again);
-      } else {
-        // The first solve, to the caller's tolerances and with its covariance, is the result.
-        removed = 0;
-        solved = SolveRotatingBundle(bp, bo);
-        if (!solved) return RefineFailure(p, m, solved.error().ToString());
-      }
+    RotatingBundleProblem again = bp;
+    again.observations.clear();
+    for (const BundleObservation& o : bp.observations)
+      if (!bad[o.point]) again.observations.push_back(o);
+    again.initial_rays = solved->rays;
+    for (size_t g = 0; g < again.groups.size(); ++g) {
+      again.groups[g].intrinsics = solved->intrinsics[g];
+      again.groups[g].distortion = solved->distortion[g];
+    }
+    for (size_t k = 0; k < again.frames.size(); ++k) again.frames[k].ref_from_cam = solved->frames[k].ref_from_cam;
+    RotatingBundleOptions bo2 = bo;
+    if (sigma_px > 0.0 && (removed > 0 || reweigh)) bo2.principal_point_prior_noise_px = sigma_px;
+    // The first solve's verdict on parallax stands: modelled from its solution, or not at all.
+    if (solved->parallax.estimated) {
+      bo2.parallax.mode = BundleParallax::kOn;
+      bo2.parallax.initial_direction = solved->parallax.direction;
+      again.initial_parallax = solved->parallax.parallax;
+    } else {
+      bo2.parallax.mode = BundleParallax::kOff;
+    }
+    auto second = SolveRotatingBundle(again, bo2);
+    if (second) {
+      // Iterations of both solves count against the limit the caller set.
+      second->iterations += solved->iterations;
+      solved = std::move(second);
+      bp = std::move(again);
+    } else {
+      // The first solve, to the caller's tolerances and with its covariance, is the result.
+      removed = 0;
+      solved = SolveRotatingBundle(bp, bo);
+      if (!solved) return RefineFailure(p, m, solved.error().ToString());
     }
   }
   const RotatingBundleResult& br = *solved;

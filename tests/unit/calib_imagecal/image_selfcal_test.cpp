@@ -6,6 +6,8 @@
 #include <cmath>
 #include <memory>
 #include <cstdio>
+#include <utility>
+#include <vector>
 
 #include "calib/core/distortion_inverse.h"
 #include "calib/imagecal/image_selfcal.h"
@@ -14,18 +16,24 @@
 namespace ptzcal::calib {
 namespace {
 
+// One zoom setting of a square-pixel lens with radial distortion k1 of the poly model.
+SyntheticZoomSetting PolyLens(double f, double cx, double cy, double k1,
+                              std::vector<std::pair<double, double>> offsets_fov) {
+  SyntheticZoomSetting s;
+  s.intrinsics = Intrinsics::SquarePixels(f, cx, cy);
+  s.distortion = Distortion::Identity(DistortionModel::kPoly);
+  s.distortion.coeffs[0] = k1;
+  s.offsets_fov = std::move(offsets_fov);
+  return s;
+}
+
 TEST(ImageSelfCal, ZoomSequenceGivesEachFocalLengthWithinOnePercent) {
   SyntheticSetOptions so;
   so.noise_sigma = 2.0;
   so.seed = 31;
   const double focals[] = {800.0, 1200.0, 2000.0};
   for (double f : focals) {
-    SyntheticZoomSetting s;
-    s.intrinsics = Intrinsics::SquarePixels(f, 324.0, 236.0);
-    s.distortion = Distortion::Identity(DistortionModel::kPoly);
-    s.distortion.coeffs[0] = -0.1;
-    s.offsets_fov = {{0.0, 0.0}, {0.4, 0.0}, {-0.4, 0.0}, {0.0, 0.4}, {0.0, -0.4}};
-    so.settings.push_back(s);
+    so.settings.push_back(PolyLens(f, 324.0, 236.0, -0.1, {{0.0, 0.0}, {0.4, 0.0}, {-0.4, 0.0}, {0.0, 0.4}, {0.0, -0.4}}));
   }
   auto set = RenderSyntheticSet(so);
   ASSERT_TRUE(set.has_value()) << set.error().message;
@@ -52,12 +60,7 @@ TEST(ImageSelfCal, FeaturesDetectedBeforehandGiveTheSameResult) {
   so.image_size = {480, 360};
   so.noise_sigma = 1.0;
   so.seed = 37;
-  SyntheticZoomSetting s;
-  s.intrinsics = Intrinsics::SquarePixels(620.0, 243.0, 178.0);
-  s.distortion = Distortion::Identity(DistortionModel::kPoly);
-  s.distortion.coeffs[0] = -0.08;
-  s.offsets_fov = {{0.0, 0.0}, {0.35, 0.0}, {-0.35, 0.0}, {0.0, 0.35}, {0.0, -0.35}};
-  so.settings = {s};
+  so.settings = {PolyLens(620.0, 243.0, 178.0, -0.08, {{0.0, 0.0}, {0.35, 0.0}, {-0.35, 0.0}, {0.0, 0.35}, {0.0, -0.35}})};
   auto set = RenderSyntheticSet(so);
   ASSERT_TRUE(set.has_value()) << set.error().message;
   const ImageSelfCalOptions options;
@@ -190,11 +193,7 @@ TEST(ImageSelfCal, RefinedMatchesAreCloserToTheTruthAndSoIsTheFocalLength) {
   so.image_size = {720, 540};
   so.noise_sigma = 1.5;
   so.seed = 77;
-  SyntheticZoomSetting s;
-  s.intrinsics = Intrinsics::SquarePixels(1150.0, 371.0, 256.0);
-  s.distortion = Distortion::Identity(DistortionModel::kPoly);
-  s.distortion.coeffs[0] = -0.12;
-  s.offsets_fov = GridOffsets(0.45, 0.4);
+  const SyntheticZoomSetting s = PolyLens(1150.0, 371.0, 256.0, -0.12, GridOffsets(0.45, 0.4));
   so.settings = {s};
   auto set = RenderSyntheticSet(so);
   ASSERT_TRUE(set.has_value()) << set.error().message;
